@@ -1,0 +1,5 @@
+"""shipdp: dynamic-positioning controllers for fully actuated surface vessels."""
+
+from __future__ import annotations
+
+__version__ = "0.1.0"

@@ -1,0 +1,38 @@
+"""Controllers and the registry that maps scenario ``type`` names to them.
+
+A controller type is registered with a pydantic model of its scenario
+options and a builder that turns validated options into a controller::
+
+    register("my-type", MyOptions, lambda opts: MyController(**opts.model_dump()))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from .base import Controller, ControllerContext, Measurement, Reference
+from .open_loop import OpenLoop
+from .pid import PID
+
+__all__ = ["Controller", "ControllerContext", "Measurement", "Reference", "PID", "OpenLoop",
+           "ControllerType", "CONTROLLER_TYPES", "register"]
+
+
+@dataclass(frozen=True)
+class ControllerType:
+    """A scenario controller type: its option model and its builder."""
+
+    name: str
+    options: type
+    build: Callable[[Any], Controller]
+    description: str = ""
+
+
+#: Registered controller types, by scenario ``type`` name.
+CONTROLLER_TYPES: dict[str, ControllerType] = {}
+
+
+def register(name: str, options: type, build: Callable[[Any], Controller], description: str = "") -> None:
+    """Register a controller type for scenario files (replaces an existing one of that name)."""
+    CONTROLLER_TYPES[name] = ControllerType(name, options, build, description)

@@ -1,0 +1,83 @@
+"""The controller interface.
+
+A controller is a frozen configuration object with two pure methods:
+
+* ``init(context, measurement, reference) -> state``
+* ``step(state, measurement, reference) -> (command, state)``
+
+``state`` is any object (typically a NamedTuple of arrays with a leading
+vessel axis); ``step`` must not modify it in place, so the same state stepped
+twice gives the same answer. ``command`` is the body-frame force the
+controller asks for, shape (N, 3) (N, N, N m). Optionally, ``diagnostics(state)``
+returns named (N, k) arrays that the simulator records at every sample, and
+``diagnostic_columns`` names their columns.
+
+A new controller plugs in by implementing this protocol and, for scenario
+files, registering a factory with :func:`shipdp.controllers.register`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from ..vessel import VesselParams
+
+__all__ = ["ControllerContext", "Measurement", "Reference", "Controller"]
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerContext:
+    """What a controller may know about the plant it is given.
+
+    Parameters
+    ----------
+    nominal : VesselParams
+        Nominal (design) model, batch N. A model-free controller uses it only
+        for gain scaling; the true plant is never handed to a controller.
+    limit : ndarray, shape (N, 3)
+        Actuator limits (N, N, N m).
+    dt : float
+        Controller period (s).
+    """
+
+    nominal: VesselParams
+    limit: np.ndarray
+    dt: float
+
+    @property
+    def batch_size(self) -> int:
+        return self.limit.shape[0]
+
+
+@dataclass(frozen=True, eq=False)
+class Measurement:
+    """Measured state at time ``t`` (s): ``eta`` (N, 3) m, m, rad; ``nu`` (N, 3) m/s, m/s, rad/s."""
+
+    t: float
+    eta: np.ndarray
+    nu: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """Desired pose and its derivatives, each (N, 3), from the reference model.
+
+    ``setpoint`` is the final target (heading unwrapped).
+    """
+
+    eta: np.ndarray
+    eta_dot: np.ndarray
+    eta_ddot: np.ndarray
+    setpoint: np.ndarray
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Protocol every shipdp controller follows (see module docstring)."""
+
+    def init(self, context: ControllerContext, measurement: Measurement, reference: Reference) -> Any: ...
+
+    def step(self, state: Any, measurement: Measurement, reference: Reference) -> tuple[np.ndarray, Any]: ...

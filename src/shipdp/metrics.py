@@ -1,0 +1,136 @@
+"""Performance metrics, computed by streaming over the samples of a run.
+
+The simulator feeds :class:`MetricsAccumulator` as it goes, so a Monte Carlo
+sweep gets its metrics without storing time series;
+:func:`metrics_from_result` recomputes them from a recorded result and must
+agree.
+
+Definitions (per vessel and axis, SI inside):
+
+* ``rms_error``, ``max_abs_error``: of ``e_k = eta_k - eta_ref_k`` (heading
+  wrapped) over every sample ``k = 0..K``;
+* ``final_error``: ``|eta_K - setpoint|`` at the last sample;
+* ``control_energy``: ``sum_k |tau_k| dt`` over the K applied samples
+  (N s, N s, N m s), ``tau`` the delivered force;
+* ``control_total_variation``: ``sum_k |tau_k - tau_{k-1}|`` over the applied
+  samples (N, N, N m);
+* ``saturated_fraction``: share of applied samples whose command is at or
+  beyond the actuator limit, ``|tau_cmd| >= limit (1 - 1e-9)``.
+
+In JSON and tables the heading errors are in degrees under ``psi_deg``; for
+the three force metrics the ``psi_deg`` key holds the yaw-moment value in
+its SI unit (N m based), keeping one key set for all six metrics.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .vessel import wrap_angle
+
+__all__ = ["Metrics", "MetricsAccumulator", "metrics_from_result", "METRIC_NAMES", "AXIS_KEYS", "tracking_error"]
+
+METRIC_NAMES = ("rms_error", "max_abs_error", "final_error", "control_energy",
+                "control_total_variation", "saturated_fraction")
+AXIS_KEYS = ("x", "y", "psi_deg")
+_ANGLE_METRICS = ("rms_error", "max_abs_error", "final_error")
+
+
+def tracking_error(eta: np.ndarray, eta_ref: np.ndarray) -> np.ndarray:
+    """``eta - eta_ref`` with the heading component wrapped to [-pi, pi)."""
+    e = np.asarray(eta, dtype=float) - eta_ref
+    e[..., 2] = wrap_angle(e[..., 2])
+    return e
+
+
+@dataclass(frozen=True, eq=False)
+class Metrics:
+    """Metrics of ``N`` vessels; each field has shape (N, 3), SI units."""
+
+    rms_error: np.ndarray
+    max_abs_error: np.ndarray
+    final_error: np.ndarray
+    control_energy: np.ndarray
+    control_total_variation: np.ndarray
+    saturated_fraction: np.ndarray
+
+    def to_dict(self, vessel: int = 0) -> dict:
+        """JSON-ready nested dict for one vessel: ``{metric: {x, y, psi_deg}}``."""
+        out = {}
+        for name in METRIC_NAMES:
+            v = np.array(getattr(self, name)[vessel], dtype=float)
+            if name in _ANGLE_METRICS:
+                v[2] = np.degrees(v[2])
+            out[name] = {k: (None if not np.isfinite(x) else float(x)) for k, x in zip(AXIS_KEYS, v)}
+        return out
+
+    def take(self, index) -> "Metrics":
+        return Metrics(**{f.name: getattr(self, f.name)[index] for f in fields(self)})
+
+    @staticmethod
+    def concatenate(items: list["Metrics"]) -> "Metrics":
+        return Metrics(**{f.name: np.concatenate([getattr(m, f.name) for m in items]) for f in fields(Metrics)})
+
+
+class MetricsAccumulator:
+    """Streaming accumulator of :class:`Metrics` for a batch of ``N`` vessels.
+
+    Call :meth:`track` at every sample ``k = 0..K``, :meth:`force` at every
+    applied sample ``k = 0..K-1``, then :meth:`result`.
+    """
+
+    def __init__(self, n: int, limit: np.ndarray, dt: float):
+        self._limit = np.broadcast_to(limit, (n, 3)) * (1.0 - 1e-9)
+        self._dt = dt
+        self._sumsq = np.zeros((n, 3))
+        self._maxabs = np.zeros((n, 3))
+        self._ntrack = 0
+        self._energy = np.zeros((n, 3))
+        self._tv = np.zeros((n, 3))
+        self._nsat = np.zeros((n, 3))
+        self._nforce = 0
+        self._prev = None
+        self._last_eta = None
+
+    def track(self, eta: np.ndarray, eta_ref: np.ndarray) -> None:
+        e = tracking_error(eta, eta_ref)
+        self._sumsq += e * e
+        np.maximum(self._maxabs, np.abs(e), out=self._maxabs)
+        self._ntrack += 1
+        self._last_eta = eta
+
+    def force(self, tau: np.ndarray, tau_cmd: np.ndarray) -> None:
+        self._energy += np.abs(tau) * self._dt
+        if self._prev is not None:
+            self._tv += np.abs(tau - self._prev)
+        self._prev = tau
+        self._nsat += np.abs(tau_cmd) >= self._limit
+        self._nforce += 1
+
+    def result(self, setpoint: np.ndarray) -> Metrics:
+        final = np.abs(tracking_error(self._last_eta, setpoint))
+        return Metrics(
+            rms_error=np.sqrt(self._sumsq / max(self._ntrack, 1)),
+            max_abs_error=self._maxabs.copy(),
+            final_error=final,
+            control_energy=self._energy.copy(),
+            control_total_variation=self._tv.copy(),
+            saturated_fraction=self._nsat / max(self._nforce, 1),
+        )
+
+
+def metrics_from_result(result) -> Metrics:
+    """Recompute :class:`Metrics` from a recorded :class:`~shipdp.simulate.SimulationResult`.
+
+    Requires a result recorded at every controller sample.
+    """
+    n = result.eta.shape[0]
+    acc = MetricsAccumulator(n, result.limit, result.controller_period)
+    kmax = result.t.shape[0] - 1
+    for k in range(kmax + 1):
+        acc.track(result.eta[:, k], result.eta_ref[:, k])
+    for k in range(kmax):
+        acc.force(result.tau[:, k], result.tau_cmd[:, k])
+    return acc.result(result.setpoint)

@@ -1,0 +1,118 @@
+"""Reference model ("guidance system", DIGEST section 6.1).
+
+A 3rd-order linear filter per axis,
+
+    eta_d / r = w^3 / ((s + w)(s^2 + 2 zeta w s + w^2)),
+
+written in states ``(eta_d, eta_d_dot, eta_d_ddot)`` (Fossen 2011, ch. 12),
+with optional velocity limits. The heading target is unwrapped once at the
+start so the reference turns the short way round.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ._batch import frozen_batch3
+from .vessel import wrap_angle
+
+__all__ = ["ReferenceParams", "ReferenceState", "reference_init", "reference_step", "reference_trajectory"]
+
+
+@dataclass(frozen=True, eq=False)
+class ReferenceParams:
+    """Batched reference-model parameters.
+
+    Parameters
+    ----------
+    setpoint : ndarray, shape (N, 3) or (3,)
+        Desired ``[x, y, psi]`` (m, m, rad).
+    natural_frequency : ndarray, shape (N, 3) or (3,)
+        w per axis (rad/s), > 0.
+    damping_ratio : ndarray, shape (N, 3) or (3,)
+        zeta per axis (DIGEST: 1).
+    max_velocity : ndarray, shape (N, 3) or (3,)
+        Velocity limits (m/s, m/s, rad/s); ``inf`` for none.
+    """
+
+    setpoint: np.ndarray
+    natural_frequency: np.ndarray
+    damping_ratio: np.ndarray = 1.0
+    max_velocity: np.ndarray = np.inf
+
+    def __post_init__(self) -> None:
+        names = ("setpoint", "natural_frequency", "damping_ratio", "max_velocity")
+        for f, a in zip(names, frozen_batch3(*(getattr(self, f) for f in names))):
+            object.__setattr__(self, f, a)
+
+    @property
+    def batch_size(self) -> int:
+        return self.setpoint.shape[0]
+
+
+class ReferenceState(NamedTuple):
+    """Reference state for ``N`` vessels, each (N, 3).
+
+    ``eta``, ``eta_dot``, ``eta_ddot`` are position (m, m, rad), velocity and
+    acceleration; ``target`` is the unwrapped set-point.
+    """
+
+    eta: np.ndarray
+    eta_dot: np.ndarray
+    eta_ddot: np.ndarray
+    target: np.ndarray
+
+
+def reference_init(params: ReferenceParams, eta0: np.ndarray) -> ReferenceState:
+    """Start at the vessel's initial pose, at rest; resolve the heading target."""
+    eta0 = np.asarray(eta0, dtype=float)
+    target = np.broadcast_to(params.setpoint, eta0.shape).copy()
+    target[:, 2] = eta0[:, 2] + wrap_angle(target[:, 2] - eta0[:, 2])
+    z = np.zeros_like(eta0)
+    return ReferenceState(eta0.copy(), z, z.copy(), target)
+
+
+def _jerk(params: ReferenceParams, target, p, v, a):
+    w, zt = params.natural_frequency, params.damping_ratio
+    k = 2.0 * zt + 1.0
+    # (s + w)(s^2 + 2 zeta w s + w^2) = s^3 + (2 zeta + 1) w s^2 + (2 zeta + 1) w^2 s + w^3
+    return w**3 * (target - p) - k * w * w * v - k * w * a
+
+
+def reference_step(params: ReferenceParams, state: ReferenceState, dt: float) -> ReferenceState:
+    """Advance the reference model by ``dt`` (s) with one RK4 step.
+
+    After the step the velocity is clipped to ``max_velocity``; where it is
+    clipped, an acceleration pushing further out is zeroed.
+    """
+    p, v, a, tg = state
+    k1 = (v, a, _jerk(params, tg, p, v, a))
+    p2, v2, a2 = p + 0.5 * dt * k1[0], v + 0.5 * dt * k1[1], a + 0.5 * dt * k1[2]
+    k2 = (v2, a2, _jerk(params, tg, p2, v2, a2))
+    p3, v3, a3 = p + 0.5 * dt * k2[0], v + 0.5 * dt * k2[1], a + 0.5 * dt * k2[2]
+    k3 = (v3, a3, _jerk(params, tg, p3, v3, a3))
+    p4, v4, a4 = p + dt * k3[0], v + dt * k3[1], a + dt * k3[2]
+    k4 = (v4, a4, _jerk(params, tg, p4, v4, a4))
+    c = dt / 6.0
+    pn = p + c * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+    vn = v + c * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    an = a + c * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+    vmax = params.max_velocity
+    clipped = np.abs(vn) > vmax
+    if np.any(clipped):
+        vn = np.clip(vn, -vmax, vmax)
+        an = np.where(clipped & (an * vn > 0), 0.0, an)
+    return ReferenceState(pn, vn, an, tg)
+
+
+def reference_trajectory(params: ReferenceParams, eta0: np.ndarray, dt: float, steps: int) -> ReferenceState:
+    """Reference sampled at ``k dt`` for ``k = 0..steps``; each field (N, steps + 1, 3)."""
+    s = reference_init(params, eta0)
+    out = [s]
+    for _ in range(steps):
+        s = reference_step(params, s, dt)
+        out.append(s)
+    return ReferenceState(*(np.stack([getattr(o, f) for o in out], axis=1) for f in ReferenceState._fields))

@@ -1,0 +1,258 @@
+"""3-DOF vessel plant (DIGEST section 1, paper eqs. 1-8).
+
+Every function here is pure and batched: arrays carry a leading axis over
+vessels, so that one call steps ``N`` vessels with their own parameters.
+
+State layout used throughout shipdp: ``x = [x, y, psi, u, v, r]`` with shape
+``(N, 6)``; ``eta = x[:, :3]`` is earth-fixed (m, m, rad) and
+``nu = x[:, 3:]`` is body-fixed (m/s, m/s, rad/s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "VesselParams",
+    "PRESETS",
+    "vessel_preset",
+    "rotation",
+    "coriolis_matrix",
+    "damping_matrix",
+    "vessel_derivative",
+    "earth_frame_matrices",
+    "kinetic_energy",
+    "wrap_angle",
+]
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles (rad) to the interval [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@dataclass(frozen=True, eq=False)
+class VesselParams:
+    """Batched rigid-body-plus-added-mass model of ``N`` vessels.
+
+    Parameters
+    ----------
+    mass : ndarray, shape (N, 3, 3)
+        Inertia matrix M including added mass (kg, kg m, kg m^2); symmetric
+        positive definite.
+    linear_damping : ndarray, shape (N, 3, 3)
+        Linear damping D_l (N s/m, N s, N m s).
+    quadratic_damping : ndarray, shape (N, 3)
+        ``[X_|u|u, Y_|v|v, N_|r|r]`` as printed in the paper (negative numbers;
+        D_n = -diag(q * |nu|)).
+
+    Notes
+    -----
+    ``mass_inv`` is derived once at construction so that the hot path does not
+    invert M at every step.
+    """
+
+    mass: np.ndarray
+    linear_damping: np.ndarray
+    quadratic_damping: np.ndarray
+    mass_inv: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        m = np.array(self.mass, dtype=float)
+        dl = np.array(self.linear_damping, dtype=float)
+        q = np.array(self.quadratic_damping, dtype=float)
+        if m.ndim == 2:
+            m = m[None]
+        if dl.ndim == 2:
+            dl = dl[None]
+        if q.ndim == 1:
+            q = q[None]
+        n = max(m.shape[0], dl.shape[0], q.shape[0])
+        m = np.broadcast_to(m, (n, 3, 3)).copy()
+        dl = np.broadcast_to(dl, (n, 3, 3)).copy()
+        q = np.broadcast_to(q, (n, 3)).copy()
+        for a in (m, dl, q):
+            a.flags.writeable = False
+        minv = np.linalg.inv(m)
+        minv.flags.writeable = False
+        object.__setattr__(self, "mass", m)
+        object.__setattr__(self, "linear_damping", dl)
+        object.__setattr__(self, "quadratic_damping", q)
+        object.__setattr__(self, "mass_inv", minv)
+
+    @property
+    def batch_size(self) -> int:
+        """Number of vessels ``N``."""
+        return self.mass.shape[0]
+
+    def take(self, index) -> "VesselParams":
+        """Vessels selected by ``index`` (an integer array or slice)."""
+        idx = np.atleast_1d(np.arange(self.batch_size)[index])
+        return VesselParams(self.mass[idx], self.linear_damping[idx], self.quadratic_damping[idx])
+
+    def broadcast(self, n: int) -> "VesselParams":
+        """The same single vessel repeated ``n`` times (requires N == 1 or N == n)."""
+        if self.batch_size == n:
+            return self
+        if self.batch_size != 1:
+            raise ValueError(f"cannot broadcast a batch of {self.batch_size} vessels to {n}")
+        return VesselParams(np.repeat(self.mass, n, 0), np.repeat(self.linear_damping, n, 0),
+                            np.repeat(self.quadratic_damping, n, 0))
+
+    @staticmethod
+    def concatenate(items: list["VesselParams"]) -> "VesselParams":
+        """Stack several batches along the vessel axis."""
+        return VesselParams(
+            np.concatenate([p.mass for p in items]),
+            np.concatenate([p.linear_damping for p in items]),
+            np.concatenate([p.quadratic_damping for p in items]),
+        )
+
+    def inertia_scale(self) -> np.ndarray:
+        """Diagonal of M, shape (N, 3): kg, kg, kg m^2."""
+        return np.diagonal(self.mass, axis1=1, axis2=2).copy()
+
+
+def _xia2013() -> dict:
+    # DIGEST section 5 (paper section 4); m11 = m22 is the consistent reading.
+    return dict(
+        mass=[[9.1948e7, 0.0, 0.0], [0.0, 9.1948e7, 1.2607e9], [0.0, 1.2607e9, 1.0724e11]],
+        linear_damping=[[1.5073e6, 0.0, 0.0], [0.0, 8.1687e6, -1.3180e8], [0.0, -1.3180e8, 1.2568e11]],
+        quadratic_damping=[-2.9766e4, -8.0922e4, -1.2228e12],
+    )
+
+
+def _cybership2() -> dict:
+    # Approximate 1:70 model supply ship (CyberShip II, L = 1.255 m, m = 23.8 kg;
+    # Skjetne et al. 2004): rigid body + added mass, linear damping, and only
+    # the diagonal quadratic terms. Meant as a small-scale test vessel.
+    m, iz, xg = 23.8, 1.76, 0.046
+    xud, yvd, yrd, nvd, nrd = -2.0, -10.0, 0.0, 0.0, -1.0
+    return dict(
+        mass=[[m - xud, 0.0, 0.0], [0.0, m - yvd, m * xg - yrd], [0.0, m * xg - nvd, iz - nrd]],
+        linear_damping=[[0.7225, 0.0, 0.0], [0.0, 0.8612, -0.1079], [0.0, -0.1052, 0.5]],
+        quadratic_damping=[-1.3274, -36.2823, -0.75],
+    )
+
+
+#: Named vessels. Each maps to the keyword arguments of :class:`VesselParams`.
+PRESETS = {"xia2013": _xia2013, "cybership2": _cybership2}
+
+
+def vessel_preset(name: str) -> dict:
+    """Matrices of a named vessel preset as nested lists (SI units)."""
+    try:
+        return PRESETS[name]()
+    except KeyError:
+        raise KeyError(f"unknown vessel preset {name!r}; known: {', '.join(sorted(PRESETS))}") from None
+
+
+def rotation(psi: np.ndarray) -> np.ndarray:
+    """Rotation J(psi) from body to earth frame, eq. (2); shape (N, 3, 3)."""
+    psi = np.asarray(psi, dtype=float)
+    c, s = np.cos(psi), np.sin(psi)
+    j = np.zeros(psi.shape + (3, 3))
+    j[..., 0, 0] = c
+    j[..., 0, 1] = -s
+    j[..., 1, 0] = s
+    j[..., 1, 1] = c
+    j[..., 2, 2] = 1.0
+    return j
+
+
+def _momentum(mass: np.ndarray, nu: np.ndarray) -> np.ndarray:
+    return np.einsum("nij,nj->ni", mass, nu)
+
+
+def coriolis_matrix(params: VesselParams, nu: np.ndarray) -> np.ndarray:
+    """Skew-symmetric Coriolis-centripetal matrix C(nu) derived from M; (N, 3, 3).
+
+    With ``p = M nu``: ``C = [[0, 0, -p2], [0, 0, p1], [p2, -p1, 0]]`` (Fossen
+    2011), which reduces to the DIGEST expression for the paper's M.
+    """
+    p = _momentum(params.mass, nu)
+    c = np.zeros(nu.shape[:1] + (3, 3))
+    c[:, 0, 2] = -p[:, 1]
+    c[:, 1, 2] = p[:, 0]
+    c[:, 2, 0] = p[:, 1]
+    c[:, 2, 1] = -p[:, 0]
+    return c
+
+
+def damping_matrix(params: VesselParams, nu: np.ndarray) -> np.ndarray:
+    """D(nu) = D_l + D_n(nu), with D_n = -diag(q * |nu|); (N, 3, 3)."""
+    d = params.linear_damping.copy()
+    idx = np.arange(3)
+    d[:, idx, idx] -= params.quadratic_damping * np.abs(nu)
+    return d
+
+
+def vessel_derivative(params: VesselParams, x: np.ndarray, tau: np.ndarray, bias: np.ndarray) -> np.ndarray:
+    """Time derivative of the plant state, eq. (1).
+
+    Parameters
+    ----------
+    params : VesselParams
+        Batch of ``N`` vessels.
+    x : ndarray, shape (N, 6)
+        ``[x, y, psi, u, v, r]`` (m, m, rad, m/s, m/s, rad/s).
+    tau : ndarray, shape (N, 3)
+        Delivered body-frame forces and moment (N, N, N m).
+    bias : ndarray, shape (N, 3)
+        Earth-fixed environmental bias b (N, N, N m).
+
+    Returns
+    -------
+    ndarray, shape (N, 6)
+        ``[eta_dot, nu_dot]``.
+    """
+    psi = x[:, 2]
+    nu = x[:, 3:6]
+    u, v, r = nu[:, 0], nu[:, 1], nu[:, 2]
+    c, s = np.cos(psi), np.sin(psi)
+    out = np.empty_like(x)
+    out[:, 0] = c * u - s * v  # eta_dot = J(psi) nu
+    out[:, 1] = s * u + c * v
+    out[:, 2] = r
+    p = _momentum(params.mass, nu)
+    rhs = tau - np.einsum("nij,nj->ni", params.linear_damping, nu)
+    rhs += params.quadratic_damping * np.abs(nu) * nu  # -D_n nu
+    # + J^T b
+    rhs[:, 0] += c * bias[:, 0] + s * bias[:, 1]
+    rhs[:, 1] += -s * bias[:, 0] + c * bias[:, 1]
+    rhs[:, 2] += bias[:, 2]
+    # - C(nu) nu = -[-p2 r, p1 r, p2 u - p1 v]
+    rhs[:, 0] += p[:, 1] * r
+    rhs[:, 1] -= p[:, 0] * r
+    rhs[:, 2] -= p[:, 1] * u - p[:, 0] * v
+    out[:, 3:6] = np.einsum("nij,nj->ni", params.mass_inv, rhs)
+    return out
+
+
+_S = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+
+
+def earth_frame_matrices(params: VesselParams, eta: np.ndarray, nu: np.ndarray):
+    """Earth-fixed model matrices of eqs. (3)-(4).
+
+    Returns
+    -------
+    (M_eta, C_eta, D_eta) : tuple of ndarray, each (N, 3, 3)
+        ``M_eta = J M J^T``, ``C_eta = J (C - M J^T J_dot) J^T``,
+        ``D_eta = J D J^T`` (J^-1 = J^T).
+    """
+    j = rotation(eta[:, 2])
+    jt = np.swapaxes(j, 1, 2)
+    # J^T J_dot = r S for a rotation about the vertical axis.
+    jtjdot = nu[:, 2, None, None] * _S
+    m_eta = j @ params.mass @ jt
+    c_eta = j @ (coriolis_matrix(params, nu) - params.mass @ jtjdot) @ jt
+    d_eta = j @ damping_matrix(params, nu) @ jt
+    return m_eta, c_eta, d_eta
+
+
+def kinetic_energy(params: VesselParams, nu: np.ndarray) -> np.ndarray:
+    """Kinetic energy 0.5 nu^T M nu (J), shape (N,)."""
+    return 0.5 * np.einsum("ni,ni->n", nu, _momentum(params.mass, nu))
