@@ -1,0 +1,71 @@
+"""Shared fixtures for the physics and simulator tests.
+
+Random vessels come from a hypothesis strategy (``spd_vessel_strategy``)
+exposed as a session fixture, so tests draw from it with ``st.data()``
+instead of importing this module.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import strategies as st
+
+from shipdp.vessel import VesselParams, vessel_preset
+
+
+def random_vessel_matrices(rng: np.random.Generator, general: bool = True) -> dict:
+    """Random well-conditioned vessel matrices.
+
+    ``mass`` is symmetric positive definite with all entries in general
+    populated (when ``general``); ``linear_damping`` is non-symmetric with a
+    positive-definite symmetric part; quadratic coefficients are negative.
+    Scales are of order one so tolerances are easy to reason about.
+    """
+    a = rng.normal(size=(3, 3))
+    mass = a @ a.T + np.diag(rng.uniform(0.5, 2.0, 3))
+    if not general:
+        mass[0, 1] = mass[1, 0] = mass[0, 2] = mass[2, 0] = 0.0
+    b = rng.normal(size=(3, 3))
+    skew = rng.normal(size=(3, 3))
+    skew = 0.5 * (skew - skew.T)
+    # symmetric part b b^T / 3 + 0.2 I is positive definite
+    damping = b @ b.T / 3.0 + 0.2 * np.eye(3) + skew
+    quad = -rng.uniform(0.0, 2.0, 3)
+    return dict(mass=mass, linear_damping=damping, quadratic_damping=quad)
+
+
+@st.composite
+def spd_vessel_strategy(draw, general: bool = True) -> VesselParams:
+    """Hypothesis strategy: one random vessel (batch of 1) from a drawn seed."""
+    seed = draw(st.integers(min_value=0, max_value=2**32 - 1))
+    return VesselParams(**random_vessel_matrices(np.random.default_rng(seed), general=general))
+
+
+@pytest.fixture(scope="session")
+def spd_vessels():
+    """The strategy of random vessels with a general SPD mass matrix."""
+    return spd_vessel_strategy()
+
+
+@pytest.fixture(scope="session")
+def paper_vessel() -> VesselParams:
+    """The Xia et al. (2013) supply vessel (DIGEST section 5), batch of 1."""
+    return VesselParams(**vessel_preset("xia2013"))
+
+
+@pytest.fixture(scope="session")
+def cybership2_vessel() -> VesselParams:
+    """The small CyberShip II model preset, batch of 1."""
+    return VesselParams(**vessel_preset("cybership2"))
+
+
+@pytest.fixture(scope="session")
+def random_vessel_batch():
+    """Factory: ``n`` distinct random vessels stacked in one batch, from ``seed``."""
+
+    def make(n: int, seed: int = 0) -> VesselParams:
+        rng = np.random.default_rng(seed)
+        return VesselParams.concatenate([VesselParams(**random_vessel_matrices(rng)) for _ in range(n)])
+
+    return make
