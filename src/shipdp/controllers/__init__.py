@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from .base import Controller, ControllerContext, Measurement, Reference
-from .open_loop import OpenLoop
-from .pid import PID
+from .open_loop import OpenLoop, OpenLoopOptions
+from .pid import PID, PIDOptions
 
 __all__ = ["Controller", "ControllerContext", "Measurement", "Reference", "PID", "OpenLoop",
            "ControllerType", "CONTROLLER_TYPES", "register"]
@@ -36,3 +36,7 @@ CONTROLLER_TYPES: dict[str, ControllerType] = {}
 def register(name: str, options: type, build: Callable[[Any], Controller], description: str = "") -> None:
     """Register a controller type for scenario files (replaces an existing one of that name)."""
     CONTROLLER_TYPES[name] = ControllerType(name, options, build, description)
+
+
+register("pid", PIDOptions, PIDOptions.build, "DP PID on the earth-frame error with pole-placement gains")
+register("open-loop", OpenLoopOptions, OpenLoopOptions.build, "constant body-frame force through the actuator")

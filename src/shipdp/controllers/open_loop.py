@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from .base import ControllerContext, Measurement, Reference
 
-__all__ = ["OpenLoop"]
+__all__ = ["OpenLoop", "OpenLoopOptions"]
 
 
 @dataclass(frozen=True)
@@ -26,3 +28,14 @@ class OpenLoop:
 
     def step(self, state: np.ndarray, measurement: Measurement, reference: Reference):
         return state.copy(), state
+
+
+class OpenLoopOptions(BaseModel):
+    """Scenario options of ``type = "open-loop"``."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+    force: Annotated[list[float], Field(min_length=3, max_length=3, description="constant body-frame command (N, N, N m)")]
+
+    def build(self) -> OpenLoop:
+        return OpenLoop(force=tuple(self.force))

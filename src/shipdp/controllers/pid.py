@@ -17,15 +17,16 @@ with tracking time ``Tt = 1 / w``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..actuator import saturate
 from ..metrics import tracking_error
 from .base import ControllerContext, Measurement, Reference
 
-__all__ = ["PID", "PIDState", "pid_gains"]
+__all__ = ["PID", "PIDState", "PIDOptions", "pid_gains"]
 
 
 def pid_gains(mass_diag: np.ndarray, damping_diag: np.ndarray, bandwidth: np.ndarray):
@@ -91,3 +92,34 @@ class PID:
             back = np.where(state.ki > 0, d_e / (state.ki * state.tt), 0.0)
         integral = state.integral + state.dt * (e - back)
         return tau, state._replace(integral=integral)
+
+
+class PIDOptions(BaseModel):
+    """Scenario options of ``type = "pid"``."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+    bandwidth: float | Annotated[list[float], Field(min_length=3, max_length=3)] = Field(
+        0.1, description="closed-loop bandwidth w per axis for the gain rule (rad/s)")
+    kp: Annotated[list[float], Field(min_length=3, max_length=3)] | None = Field(None, description="proportional gains override (N/m, N/m, N m/rad)")
+    kd: Annotated[list[float], Field(min_length=3, max_length=3)] | None = Field(None, description="derivative gains override (N s/m, N s/m, N m s/rad)")
+    ki: Annotated[list[float], Field(min_length=3, max_length=3)] | None = Field(None, description="integral gains override (N/(m s), ..., N m/(rad s))")
+
+    @model_validator(mode="after")
+    def _check(self):
+        bw = self.bandwidth if isinstance(self.bandwidth, list) else (self.bandwidth,)
+        if any(b <= 0 for b in bw):
+            raise ValueError("bandwidth: must be > 0")
+        for name in ("kp", "kd", "ki"):
+            v = getattr(self, name)
+            if v is not None and any(g < 0 for g in v):
+                raise ValueError(f"{name}: gains must be >= 0")
+        return self
+
+    def build(self) -> PID:
+        bw = self.bandwidth if isinstance(self.bandwidth, list) else (self.bandwidth,) * 3
+        return PID(bandwidth=tuple(bw), kp=_tup(self.kp), kd=_tup(self.kd), ki=_tup(self.ki))
+
+
+def _tup(v):
+    return None if v is None else tuple(v)

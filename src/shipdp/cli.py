@@ -1,0 +1,179 @@
+"""Command-line interface: parses arguments and wires the library together.
+
+Exit status: 0 success; 2 bad input (invalid scenario, unusable ``--out``,
+bad option); 3 a run diverged (data up to the fault is written and marked
+incomplete); 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from . import __version__
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="shipdp: simulate and benchmark dynamic-positioning controllers (Xia et al. 2013).")
+# Tables stay readable when piped: rich would fall back to 80 columns.
+out_console = Console(width=None if sys.stdout.isatty() else 160)
+err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+class BadInput(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def _fail(msg: str, code: int = EXIT_BAD_INPUT):
+    err_console.print(f"error: {msg}", markup=False)
+    raise typer.Exit(code)
+
+
+def _load(path: Path):
+    from .scenario import ScenarioError, build_runtime, load_scenario
+    try:
+        sc = load_scenario(path)
+        return build_runtime(sc)
+    except ScenarioError as err:
+        _fail(f"{path}: {err}" if not str(err).startswith(str(path)) else str(err))
+
+
+def _warn(warnings: list[dict]) -> None:
+    for w in warnings:
+        err_console.print(f"warning [{w['name']}]: {w['message']}", markup=False)
+
+
+def _fmt(v, digits=4) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.{digits}g}"
+
+
+def metrics_table(controllers: dict, title: str = "metrics") -> Table:
+    """Rich table of the main metrics of a ``controllers`` metrics mapping."""
+    t = Table(title=title, show_lines=False)
+    t.add_column("controller")
+    for head in ("RMS x [m]", "RMS y [m]", "RMS psi [deg]", "max|x| [m]", "max|y| [m]", "max|psi| [deg]",
+                 "final x [m]", "final y [m]", "final psi [deg]", "sat x/y/psi"):
+        t.add_column(head, justify="right")
+    for name, m in controllers.items():
+        r, mx, f, s = m["rms_error"], m["max_abs_error"], m["final_error"], m["saturated_fraction"]
+        sat = "/".join(_fmt(s[k], 2) for k in ("x", "y", "psi_deg"))
+        t.add_row(name, _fmt(r["x"]), _fmt(r["y"]), _fmt(r["psi_deg"]), _fmt(mx["x"]), _fmt(mx["y"]),
+                  _fmt(mx["psi_deg"]), _fmt(f["x"]), _fmt(f["y"]), _fmt(f["psi_deg"]), sat)
+    return t
+
+
+def _progress():
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    return Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                    TimeElapsedColumn(), console=err_console, transient=True)
+
+
+@app.callback(invoke_without_command=True)
+def _main(version: bool = typer.Option(False, "--version", help="print the version and exit")):
+    if version:
+        out_console.print(f"shipdp {__version__}")
+        raise typer.Exit(0)
+
+
+@app.command()
+def check(scenario: Path = typer.Argument(..., help="scenario TOML file")):
+    """Validate a scenario and print a feasibility analysis per axis."""
+    from .feasibility import feasibility, plausibility_warnings
+    rt = _load(scenario)
+    rows = feasibility(rt)
+    t = Table(title=f"feasibility of {rt.scenario.name!r} (duration {rt.settings.duration:g} s)")
+    for head in ("axis", "max steady speed", "conservative", "reference peak", "peak/max", "step",
+                 "time at max speed [s]", "verdict"):
+        t.add_column(head, justify="right" if head != "axis" else "left")
+    for a in rows:
+        unit, k = ("deg/s", math.degrees(1)) if a.axis.startswith("yaw") else ("m/s", 1.0)
+        sunit = "deg" if a.axis.startswith("yaw") else "m"
+        verdict = []
+        if not a.feasible:
+            verdict.append("INFEASIBLE: reference too fast")
+        if not a.reachable_in_duration:
+            verdict.append("UNREACHABLE in duration")
+        t.add_row(a.axis, f"{a.max_steady_speed * k:.4g} {unit}", f"{a.conservative_speed * k:.4g} {unit}",
+                  f"{a.reference_peak_speed * k:.4g} {unit}", f"{a.ratio():.3g}", f"{a.step * k:.4g} {sunit}",
+                  f"{a.reach_time:.4g}", "; ".join(verdict) or "ok")
+    out_console.print(t)
+    out_console.print("max steady speed: limit against diagonal damping; conservative: limit less the larger "
+                      "dead-zone width and the worst-case bias.", markup=False)
+    w = plausibility_warnings(rt)
+    _warn(w)
+    out_console.print(f"scenario {rt.scenario.name!r} is valid: {len(rt.controllers)} controller(s), "
+                      f"{len(w)} warning(s)", markup=False)
+
+
+@app.command()
+def simulate(
+    scenario: Path = typer.Argument(..., help="scenario TOML file"),
+    out: Path = typer.Option(..., "--out", help="output directory (must be new or empty unless --force)"),
+    force: bool = typer.Option(False, "--force", help="write into a non-empty output directory"),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="write PNG figures"),
+):
+    """Run every controller of a scenario and write metrics.json, timeseries.csv and figures."""
+    from . import io, plotting
+    from .feasibility import plausibility_warnings
+    from .run import metrics_document, run_scenario, scenario_content
+
+    rt = _load(scenario)
+    warnings = plausibility_warnings(rt)
+    try:
+        outdir = io.prepare_output_dir(out, force=force)
+    except io.OutputDirError as err:
+        _fail(str(err))
+    _warn(warnings)
+    with _progress() as prog:
+        tasks = {n: prog.add_task(f"simulate {n}", total=rt.settings.steps) for n in rt.controllers}
+        run = run_scenario(rt, progress=lambda n, k, K: prog.update(tasks[n], completed=k))
+    digest = io.canonical_hash(scenario_content(rt))
+    doc = metrics_document(rt, run, warnings, digest)
+    io.write_json(outdir / "metrics.json", doc)
+    io.write_timeseries_csv(outdir / "timeseries.csv", run.results)
+    if plots:
+        plotting.save_figure(plotting.plot_tracking_errors(run.results, title=f"{rt.scenario.name}: tracking errors"),
+                             outdir / "tracking_errors")
+        plotting.save_figure(plotting.plot_forces(run.results, title=f"{rt.scenario.name}: forces"),
+                             outdir / "forces")
+        plotting.save_figure(plotting.plot_track(run.results, title=f"{rt.scenario.name}: track"), outdir / "track")
+        for name, res in run.results.items():
+            if res.diagnostics:
+                plotting.save_figure(plotting.plot_diagnostics(res), outdir / f"diagnostics_{_slug(name)}")
+    io.write_provenance(outdir, scenario_hash=digest, seed=rt.seed, argv=sys.argv)
+    out_console.print(metrics_table(doc["controllers"], title=f"{rt.scenario.name}"))
+    if not run.complete:
+        reasons = "; ".join(str(e) for e in run.failures.values())
+        io.write_incomplete_marker(outdir, reasons)
+        _fail(f"{reasons}; data up to the fault written to {outdir} and marked incomplete", EXIT_DIVERGED)
+    out_console.print(f"wrote {outdir}", markup=False)
+
+
+def _slug(name: str) -> str:
+    s = "".join(c if c.isalnum() or c in "-_" else "-" for c in name)
+    return s.strip("-") or "controller"
+
+
+def main(argv: Optional[list[str]] = None) -> int:
+    """Console-script entry point."""
+    try:
+        app(args=argv, standalone_mode=True)
+    except KeyboardInterrupt:
+        err_console.print("interrupted", markup=False)
+        return EXIT_INTERRUPTED
+    except SystemExit as e:
+        return int(e.code or 0) if not isinstance(e.code, str) else 1
+    return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,455 @@
+"""Scenario files (TOML): strict schema, one-line errors, and runtime objects.
+
+A scenario describes one vessel, its actuators, its environment, a set-point
+with its reference model, the timing, and one or more controllers, all run on
+the same plant. Degrees appear only here, in keys that say so in their
+documentation (``setpoint``, ``initial_position`` and ``initial_velocity``
+heading components, ``max_velocity`` yaw component, ``bias_phase_deg``);
+everything built from a scenario is SI.
+
+Every error is a :class:`ScenarioError` whose message is one line naming the
+key, e.g. ``vessel.mass: must be symmetric``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from .actuator import ActuatorParams
+from .controllers import CONTROLLER_TYPES
+from .environment import EnvironmentParams
+from .reference import ReferenceParams
+from .simulate import Plant, SimulationSettings
+from .vessel import PRESETS, VesselParams, vessel_preset
+
+__all__ = ["Scenario", "ScenarioError", "ScenarioRuntime", "load_scenario", "parse_scenario",
+           "build_runtime", "MAX_STEPS", "MAX_MAGNITUDE"]
+
+#: Largest number of controller periods a scenario may ask for (guards against hangs).
+MAX_STEPS = 20_000_000
+#: Largest absolute value accepted for any physical number in a scenario.
+MAX_MAGNITUDE = 1.0e15
+
+
+class ScenarioError(ValueError):
+    """Invalid scenario; ``str(err)`` is one line naming the key."""
+
+
+_STRICT = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, frozen=True)
+
+Num = Annotated[float, Field(allow_inf_nan=False)]
+# TOML arrays arrive as lists; strict mode keeps strings and booleans out of numbers.
+Vec3 = Annotated[list[Num], Field(min_length=3, max_length=3)]
+Matrix3 = Annotated[list[Vec3], Field(min_length=3, max_length=3)]
+Pair = Annotated[list[Num], Field(min_length=2, max_length=2)]
+
+
+class _Section(BaseModel):
+    model_config = _STRICT
+
+    @model_validator(mode="after")
+    def _magnitudes(self):
+        for name in type(self).model_fields:
+            val = getattr(self, name)
+            if isinstance(val, (list, float, int)) and not isinstance(val, bool):
+                try:
+                    arr = np.asarray(val, dtype=float)
+                except (TypeError, ValueError):
+                    continue
+                if np.any(np.abs(arr) > MAX_MAGNITUDE):
+                    raise ValueError(f"{name}: magnitude beyond the accepted {MAX_MAGNITUDE:g}")
+        return self
+
+
+class VesselSection(_Section):
+    """``[vessel]``: a preset, explicit matrices, or a preset with explicit overrides."""
+
+    preset: str | None = None
+    mass: Matrix3 | None = None
+    linear_damping: Matrix3 | None = None
+    quadratic_damping: Vec3 | None = None
+
+    @field_validator("preset")
+    @classmethod
+    def _known_preset(cls, v):
+        if v is not None and v not in PRESETS:
+            raise ValueError(f"unknown vessel preset {v!r} (known: {', '.join(sorted(PRESETS))})")
+        return v
+
+    @model_validator(mode="after")
+    def _complete_and_physical(self):
+        base = vessel_preset(self.preset) if self.preset else {}
+        mats = {k: getattr(self, k) if getattr(self, k) is not None else base.get(k)
+                for k in ("mass", "linear_damping", "quadratic_damping")}
+        for k, v in mats.items():
+            if v is None:
+                raise ValueError(f"{k}: missing (give it, or a preset)")
+        m = np.asarray(mats["mass"], dtype=float)
+        if not np.allclose(m, m.T, rtol=1e-9, atol=0.0):
+            raise ValueError("mass: must be symmetric")
+        eig = np.linalg.eigvalsh(m)
+        if eig[0] <= 0 or not np.all(np.isfinite(eig)):
+            raise ValueError("mass: must be positive definite")
+        if eig[-1] / eig[0] > 1e14:
+            raise ValueError("mass: too ill-conditioned (condition number > 1e14)")
+        if np.any(np.diagonal(np.asarray(mats["linear_damping"])) < 0):
+            raise ValueError("linear_damping: diagonal entries must be >= 0")
+        if np.any(np.asarray(mats["quadratic_damping"]) > 0):
+            raise ValueError("quadratic_damping: entries must be <= 0 (X_|u|u, Y_|v|v, N_|r|r as printed)")
+        return self
+
+    def matrices(self) -> dict:
+        base = vessel_preset(self.preset) if self.preset else {}
+        return {k: getattr(self, k) if getattr(self, k) is not None else base[k]
+                for k in ("mass", "linear_damping", "quadratic_damping")}
+
+
+def _nonneg(v, name):
+    if any(x < 0 for x in v):
+        raise ValueError(f"{name}: entries must be >= 0")
+    return v
+
+
+def _positive(v, name):
+    if any(x <= 0 for x in v):
+        raise ValueError(f"{name}: entries must be > 0")
+    return v
+
+
+class ActuatorSection(_Section):
+    """``[actuator]``: ``limit`` (N, N, N m) and an optional dead-zone (both widths, or neither)."""
+
+    limit: Vec3
+    deadzone_plus: Vec3 | None = None
+    deadzone_minus: Vec3 | None = None
+
+    @model_validator(mode="after")
+    def _check(self):
+        _positive(self.limit, "limit")
+        if (self.deadzone_plus is None) != (self.deadzone_minus is None):
+            raise ValueError("deadzone_plus/deadzone_minus: give both dead-zone widths, or neither")
+        if self.deadzone_plus is not None:
+            _nonneg(self.deadzone_plus, "deadzone_plus")
+            _nonneg(self.deadzone_minus, "deadzone_minus")
+        return self
+
+
+class EnvironmentSection(_Section):
+    """``[environment]``: earth-fixed bias (N, N, N m); all parts optional and summed."""
+
+    bias_amplitude: Vec3 = [0.0, 0.0, 0.0]
+    bias_frequency: Num | Vec3 = 0.0
+    bias_phase_deg: Vec3 = [0.0, 0.0, 0.0]
+    constant_bias: Vec3 = [0.0, 0.0, 0.0]
+    gauss_markov_sigma: Vec3 = [0.0, 0.0, 0.0]
+    gauss_markov_time_constant: Vec3 = [100.0, 100.0, 100.0]
+
+    @model_validator(mode="after")
+    def _check(self):
+        _nonneg(self.bias_amplitude, "bias_amplitude")
+        f = self.bias_frequency if isinstance(self.bias_frequency, list) else (self.bias_frequency,)
+        _nonneg(f, "bias_frequency")
+        _nonneg(self.gauss_markov_sigma, "gauss_markov_sigma")
+        _positive(self.gauss_markov_time_constant, "gauss_markov_time_constant")
+        return self
+
+
+class ReferenceSection(_Section):
+    """``[reference]``: set-point (m, m, deg) and the 3rd-order reference model."""
+
+    setpoint: Vec3
+    natural_frequency: Num | Vec3 = [0.05, 0.05, 0.05]
+    damping_ratio: Num | Vec3 = 1.0
+    max_velocity: Vec3 | None = None
+
+    @model_validator(mode="after")
+    def _check(self):
+        for name in ("natural_frequency", "damping_ratio"):
+            v = getattr(self, name)
+            _positive(v if isinstance(v, list) else (v,), name)
+        if self.max_velocity is not None:
+            _positive(self.max_velocity, "max_velocity")
+        return self
+
+
+class SimulationSection(_Section):
+    """``[simulation]``: timing (s), initial state (m, m, deg; m/s, m/s, deg/s) and seed."""
+
+    duration: Num
+    controller_period: Num
+    substeps: int = 1
+    initial_position: Vec3 = [0.0, 0.0, 0.0]
+    initial_velocity: Vec3 = [0.0, 0.0, 0.0]
+    seed: int = 0
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.duration <= 0:
+            raise ValueError("duration: must be > 0")
+        if self.controller_period <= 0:
+            raise ValueError("controller_period: must be > 0")
+        if self.controller_period > self.duration:
+            raise ValueError("controller_period: longer than duration")
+        if not 1 <= self.substeps <= 1000:
+            raise ValueError("substeps: must be between 1 and 1000")
+        if self.duration / self.controller_period > MAX_STEPS:
+            raise ValueError(f"duration: more than {MAX_STEPS} controller periods")
+        if not 0 <= self.seed < 2**63:
+            raise ValueError("seed: must be a non-negative integer below 2**63")
+        return self
+
+
+class MonteCarloSection(_Section):
+    """``[montecarlo]``: how perturbed plants are drawn (DIGEST section 6.7)."""
+
+    scale_range: Pair = [0.5, 1.5]
+    perturb_disturbance: bool = False
+    disturbance_amplitude_range: Pair = [0.5, 1.5]
+    chunk_size: int = 250
+
+    @model_validator(mode="after")
+    def _check(self):
+        for name in ("scale_range", "disturbance_amplitude_range"):
+            lo, hi = getattr(self, name)
+            if not 0 < lo <= hi:
+                raise ValueError(f"{name}: need 0 < low <= high")
+        if not 1 <= self.chunk_size <= 100_000:
+            raise ValueError("chunk_size: must be between 1 and 100000")
+        return self
+
+
+class ControllerEntry(BaseModel):
+    """One ``[[controller]]`` table: ``name``, ``type`` and the type's own options."""
+
+    model_config = ConfigDict(extra="allow", strict=True, allow_inf_nan=False, frozen=True)
+
+    name: Annotated[str, Field(min_length=1, max_length=100)]
+    type: str
+
+    @field_validator("name")
+    @classmethod
+    def _printable(cls, v):
+        if not v.strip() or not v.isprintable():
+            raise ValueError("must be a non-blank printable string")
+        return v
+
+    @field_validator("type")
+    @classmethod
+    def _known(cls, v):
+        if v not in CONTROLLER_TYPES:
+            raise ValueError(f"unknown controller type {v!r} (known: {', '.join(sorted(CONTROLLER_TYPES))})")
+        return v
+
+    def options(self) -> dict:
+        return dict(self.model_extra or {})
+
+
+class Scenario(BaseModel):
+    """A whole scenario file."""
+
+    model_config = _STRICT
+
+    name: Annotated[str, Field(min_length=1, max_length=200)]
+    description: str = ""
+    vessel: VesselSection
+    actuator: ActuatorSection
+    environment: EnvironmentSection = EnvironmentSection()
+    reference: ReferenceSection
+    simulation: SimulationSection
+    montecarlo: MonteCarloSection = MonteCarloSection()
+    controller: Annotated[list[ControllerEntry], Field(min_length=1)]
+
+    @model_validator(mode="after")
+    def _unique_names(self):
+        seen = set()
+        for i, c in enumerate(self.controller):
+            if c.name in seen:
+                raise ValueError(f"controller[{i}].name: duplicate controller name {c.name!r}")
+            seen.add(c.name)
+        return self
+
+
+def _loc(loc) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _typename(v) -> str:
+    return {str: "a string", bool: "a boolean", int: "an integer", float: "a number", list: "an array",
+            dict: "a table"}.get(type(v), type(v).__name__)
+
+
+_FRIENDLY = {
+    "extra_forbidden": lambda e, m: "unknown key",
+    "missing": lambda e, m: "missing required key",
+    "too_short": lambda e, m: f"needs at least {e['ctx'].get('min_length')} entries, got {e['ctx'].get('actual_length')}",
+    "too_long": lambda e, m: f"takes at most {e['ctx'].get('max_length')} entries, got {e['ctx'].get('actual_length')}",
+    "float_type": lambda e, m: f"must be a number, got {_typename(e['input'])}",
+    "float_parsing": lambda e, m: f"must be a number, got {_typename(e['input'])}",
+    "int_type": lambda e, m: f"must be an integer, got {_typename(e['input'])}",
+    "finite_number": lambda e, m: f"must be finite, got {e['input']!r}",
+    "string_type": lambda e, m: f"must be a string, got {_typename(e['input'])}",
+    "bool_type": lambda e, m: f"must be true or false, got {_typename(e['input'])}",
+    "list_type": lambda e, m: f"must be an array, got {_typename(e['input'])}",
+    "tuple_type": lambda e, m: f"must be an array, got {_typename(e['input'])}",
+    "dict_type": lambda e, m: f"must be a table, got {_typename(e['input'])}",
+    "model_type": lambda e, m: f"must be a table, got {_typename(e['input'])}",
+    "model_attributes_type": lambda e, m: f"must be a table, got {_typename(e['input'])}",
+}
+
+
+def _format_error(err: ValidationError, prefix: tuple = ()) -> str:
+    e = err.errors(include_url=False)[0]
+    loc = list(prefix) + [p for p in e["loc"] if not (isinstance(p, str) and ("[" in p or p in (
+        "tuple[float, float, float]", "float", "function-after")))]
+    msg = e["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    # A model-level message may already start with "field: ..."; fold it into the key path.
+    if ":" in msg.split(" ")[0]:
+        field, _, rest = msg.partition(": ")
+        loc.append(field)
+        msg = rest
+    msg = _FRIENDLY.get(e["type"], lambda e, m: m)(e, msg)
+    key = _loc(loc) or "scenario"
+    return f"{key}: {' '.join(msg.split())}"
+
+
+def parse_scenario(data: dict) -> Scenario:
+    """Validate a scenario given as a plain dict (as from TOML).
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the key and the problem.
+    """
+    if not isinstance(data, dict):
+        raise ScenarioError("scenario: must be a table")
+    try:
+        sc = Scenario.model_validate(data)
+    except ValidationError as err:
+        raise ScenarioError(_format_error(err)) from None
+    except RecursionError:
+        raise ScenarioError("scenario: nested too deeply") from None
+    for i, entry in enumerate(sc.controller):
+        ctype = CONTROLLER_TYPES[entry.type]
+        try:
+            ctype.options.model_validate(entry.options())
+        except ValidationError as err:
+            raise ScenarioError(_format_error(err, ("controller", i))) from None
+        except ValueError as err:  # a builder-level check outside pydantic
+            raise ScenarioError(f"controller[{i}]: {' '.join(str(err).split())}") from None
+    return sc
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a TOML scenario file (see :func:`parse_scenario`)."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"{p}: no such file") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"{p}: is a directory, not a scenario file") from None
+    except OSError as err:
+        raise ScenarioError(f"{p}: cannot read ({err.strerror})") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{p}: not UTF-8 text, so not a TOML file") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{p}: not valid TOML ({' '.join(str(err).split())})") from None
+    except RecursionError:
+        raise ScenarioError(f"{p}: nested too deeply") from None
+    return parse_scenario(data)
+
+
+def _vec(v) -> np.ndarray:
+    return np.broadcast_to(np.asarray(v, dtype=float), (3,)).copy()
+
+
+def _deg_last(v) -> np.ndarray:
+    a = _vec(v)
+    a[2] = math.radians(a[2])
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioRuntime:
+    """SI runtime objects built from a :class:`Scenario` (batch of one vessel).
+
+    ``controllers`` maps each controller name to a controller object, in file order.
+    """
+
+    scenario: Scenario
+    plant: Plant
+    reference: ReferenceParams
+    settings: SimulationSettings
+    initial_eta: np.ndarray
+    initial_nu: np.ndarray
+    controllers: dict
+    seed: int
+
+    @property
+    def nominal(self) -> VesselParams:
+        return self.plant.vessel
+
+
+def build_plant(sc: Scenario) -> Plant:
+    """The nominal plant (batch of one) described by a scenario."""
+    vessel = VesselParams(**sc.vessel.matrices())
+    a = sc.actuator
+    dz = a.deadzone_plus is not None
+    act = ActuatorParams(a.limit, a.deadzone_plus if dz else (0.0, 0.0, 0.0),
+                         a.deadzone_minus if dz else (0.0, 0.0, 0.0), deadzone_enabled=dz)
+    e = sc.environment
+    env = EnvironmentParams(constant=e.constant_bias, amplitude=e.bias_amplitude,
+                            frequency=_vec(e.bias_frequency), phase=np.radians(e.bias_phase_deg),
+                            gm_sigma=e.gauss_markov_sigma, gm_time_constant=e.gauss_markov_time_constant)
+    return Plant(vessel, act, env)
+
+
+def build_reference(sc: Scenario) -> ReferenceParams:
+    r = sc.reference
+    vmax = _deg_last(r.max_velocity) if r.max_velocity is not None else np.inf
+    return ReferenceParams(setpoint=_deg_last(r.setpoint), natural_frequency=_vec(r.natural_frequency),
+                           damping_ratio=_vec(r.damping_ratio), max_velocity=vmax)
+
+
+def build_controller(entry: ControllerEntry):
+    """Controller object for one ``[[controller]]`` entry."""
+    ctype = CONTROLLER_TYPES[entry.type]
+    opts = ctype.options.model_validate(entry.options())
+    return ctype.build(opts)
+
+
+def build_runtime(sc: Scenario) -> ScenarioRuntime:
+    """Build the SI runtime objects of a validated scenario."""
+    s = sc.simulation
+    return ScenarioRuntime(
+        scenario=sc,
+        plant=build_plant(sc),
+        reference=build_reference(sc),
+        settings=SimulationSettings(s.duration, s.controller_period, s.substeps),
+        initial_eta=_deg_last(s.initial_position)[None],
+        initial_nu=_deg_last(s.initial_velocity)[None],
+        controllers={c.name: build_controller(c) for c in sc.controller},
+        seed=s.seed,
+    )
+
+
+def scenario_dict(sc: Scenario) -> dict[str, Any]:
+    """Plain-data form of a scenario (for hashing and for embedding in outputs)."""
+    return sc.model_dump(mode="json")
