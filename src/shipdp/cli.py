@@ -158,6 +158,66 @@ def simulate(
     out_console.print(f"wrote {outdir}", markup=False)
 
 
+@app.command()
+def montecarlo(
+    scenario: Path = typer.Argument(..., help="scenario TOML file"),
+    runs: int = typer.Option(..., "--runs", min=1, max=10_000_000, help="number of perturbed plants"),
+    out: Path = typer.Option(..., "--out", help="output directory (new, empty, or an unfinished sweep to resume)"),
+    seed: Optional[int] = typer.Option(None, "--seed", min=0, help="sweep seed (default: the scenario's seed)"),
+    workers: int = typer.Option(0, "--workers", min=0, help="local worker processes (0: number of cores)"),
+    dask_scheduler: Optional[str] = typer.Option(None, "--dask-scheduler",
+                                                 help="address of a Dask scheduler (needs shipdp[dask])"),
+    save_timeseries: Optional[int] = typer.Option(None, "--save-timeseries", min=1,
+                                                  help="also save every EVERY-th sample of eta, eta_ref, tau"),
+    chunk_size: Optional[int] = typer.Option(None, "--chunk-size", min=1, max=100_000,
+                                             help="runs per chunk (default: [montecarlo] chunk_size)"),
+    force: bool = typer.Option(False, "--force", help="overwrite a non-empty output directory"),
+):
+    """Run every controller on the same N perturbed plants; write runs.nc, summaries and plots."""
+    from . import io
+    from .experiments import montecarlo as mc
+    from .run import scenario_content
+
+    rt = _load(scenario)
+    sc = rt.scenario
+    seed = rt.seed if seed is None else seed
+    spec = mc.SweepSpec(scenario=mc.scenario_for_sweep(sc), seed=seed, runs=runs,
+                        chunk_size=chunk_size or sc.montecarlo.chunk_size, save_every=save_timeseries)
+    digest = io.canonical_hash(scenario_content(rt))
+    identity = spec.identity(digest)
+    try:
+        outdir = io.prepare_output_dir(out, force=force, allow=lambda d: mc.sweep_in_progress(d, identity))
+    except io.OutputDirError as err:
+        _fail(f"{err} (an unfinished sweep of the same scenario, seed, runs and chunk size is resumed)")
+    if dask_scheduler:
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            _fail("--dask-scheduler needs the optional extra: pip install 'shipdp[dask]'")
+    io.write_provenance(outdir, scenario_hash=digest, seed=seed, argv=sys.argv)
+    nworkers = workers or mc.default_workers()
+    with _progress() as prog:
+        task = prog.add_task(f"{runs} runs x {len(rt.controllers)} controllers", total=runs)
+        try:
+            data = mc.run_sweep(spec, outdir, identity, workers=nworkers, dask_scheduler=dask_scheduler,
+                                progress=lambda k: prog.update(task, completed=k))
+        except OSError as err:
+            _fail(f"--dask-scheduler {dask_scheduler}: cannot connect ({err})" if dask_scheduler else str(err))
+    names = list(rt.controllers)
+    attrs = {"scenario": sc.name, "scenario_sha256": digest, "seed": seed, "runs": runs,
+             "shipdp_version": __version__, "scale_range": list(sc.montecarlo.scale_range)}
+    rows = mc.write_outputs(outdir, data, names, attrs, sc.name, runs, seed)
+    mc.finish_sweep(outdir)
+    t = Table(title=f"{sc.name}: {runs} perturbed plants, seed {seed}")
+    for head in ("controller", "axis", "RMS median", "RMS p95", "RMS worst", "max worst", "diverged"):
+        t.add_column(head, justify="left" if head in ("controller", "axis") else "right")
+    for r in rows:
+        t.add_row(r["controller"], r["axis"], _fmt(r["rms_median"]), _fmt(r["rms_p95"]), _fmt(r["rms_worst"]),
+                  _fmt(r["max_worst"]), f"{100 * r['diverged_fraction']:.1f} %")
+    out_console.print(t)
+    out_console.print(f"wrote {outdir}", markup=False)
+
+
 def _slug(name: str) -> str:
     s = "".join(c if c.isalnum() or c in "-_" else "-" for c in name)
     return s.strip("-") or "controller"

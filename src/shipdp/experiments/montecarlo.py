@@ -1,0 +1,436 @@
+"""Monte Carlo robustness sweeps over perturbed plants (DIGEST section 6.7).
+
+Run ``i`` of a sweep with seed ``s`` draws its plant from its own generator,
+``SeedSequence(s, spawn_key=(1, i))``, and its Gauss-Markov noise (if any)
+from ``SeedSequence(s, spawn_key=(2, i))``. Nothing depends on the chunk a
+run falls in, on the batch size or on the worker that computes it, so a
+sweep gives the same numbers however it is split.
+
+Perturbation: every non-zero entry of M, D_l and D_n is multiplied by an
+independent factor uniform in ``scale_range``; symmetric pairs of M (and of
+D_l when the nominal D_l is symmetric) share one factor, so M stays
+symmetric. A draw whose M is not positive definite (possible with a large
+off-diagonal factor against small diagonal ones), or whose D_l has an
+indefinite symmetric part, is redrawn from the same generator; the number of
+redraws is recorded. Optionally the disturbance amplitude is scaled per axis
+by a factor in ``disturbance_amplitude_range`` and its phase drawn uniform in
+[0, 2 pi).
+
+The sweep is computed in chunks of runs. Each finished chunk is saved to
+``DIR/.sweep/chunk_NNNNN.npz`` (atomically), so an interrupted sweep rerun
+with the same command resumes from the completed chunks.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..metrics import METRIC_NAMES
+from ..scenario import Scenario, build_runtime, parse_scenario, scenario_dict
+from ..simulate import Plant, simulate
+from ..vessel import VesselParams
+
+__all__ = ["SweepSpec", "draw_plants", "run_chunk", "run_sweep", "SweepMismatch", "SWEEP_DIR", "MANIFEST"]
+
+SWEEP_DIR = ".sweep"
+MANIFEST = "manifest.json"
+_MAX_REDRAWS = 1000
+
+
+class SweepMismatch(Exception):
+    """An output directory holds a sweep of a different scenario, seed or size."""
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """Everything a worker needs to compute any chunk of a sweep (picklable).
+
+    ``scenario`` is the plain-data scenario; ``save_every`` decimates saved
+    time series (None: none saved).
+    """
+
+    scenario: dict
+    seed: int
+    runs: int
+    chunk_size: int
+    save_every: int | None = None
+
+    def chunks(self) -> list[tuple[int, int]]:
+        return [(a, min(a + self.chunk_size, self.runs)) for a in range(0, self.runs, self.chunk_size)]
+
+    def identity(self, scenario_hash: str) -> dict:
+        """What must match for a directory to be resumed."""
+        return {"scenario_sha256": scenario_hash, "seed": self.seed, "runs": self.runs,
+                "chunk_size": self.chunk_size, "save_every": self.save_every}
+
+
+def _perturb_rng(seed: int, run: int) -> np.random.Generator:
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(1, run))))
+
+
+def _symmetric_factors(rng, lo, hi, symmetric: bool) -> np.ndarray:
+    f = rng.uniform(lo, hi, size=(3, 3))
+    if symmetric:
+        f = np.triu(f) + np.triu(f, 1).T
+    return f
+
+
+def draw_plants(sc: Scenario, nominal: Plant, seed: int, runs: np.ndarray) -> tuple[Plant, dict]:
+    """Perturbed plants for the given run indices, and the drawn factors.
+
+    Returns
+    -------
+    plant : Plant
+        Batch of ``len(runs)`` perturbed plants.
+    factors : dict of ndarray
+        ``mass_factor`` (n, 3, 3), ``linear_damping_factor`` (n, 3, 3),
+        ``quadratic_damping_factor`` (n, 3), ``bias_amplitude_factor`` (n, 3),
+        ``bias_phase`` (n, 3) rad, ``redraws`` (n,).
+    """
+    mc = sc.montecarlo
+    lo, hi = mc.scale_range
+    alo, ahi = mc.disturbance_amplitude_range
+    m0 = nominal.vessel.mass[0]
+    d0 = nominal.vessel.linear_damping[0]
+    q0 = nominal.vessel.quadratic_damping[0]
+    d_sym = bool(np.allclose(d0, d0.T))
+    n = len(runs)
+    fm = np.empty((n, 3, 3))
+    fd = np.empty((n, 3, 3))
+    fq = np.empty((n, 3))
+    fa = np.ones((n, 3))
+    ph = np.broadcast_to(nominal.environment.phase[0], (n, 3)).copy()
+    redraws = np.zeros(n, dtype=np.int64)
+    for i, run in enumerate(runs):
+        rng = _perturb_rng(seed, int(run))
+        for attempt in range(_MAX_REDRAWS):
+            a = _symmetric_factors(rng, lo, hi, True)
+            b = _symmetric_factors(rng, lo, hi, d_sym)
+            c = rng.uniform(lo, hi, size=3)
+            m = m0 * a
+            dl = d0 * b
+            if np.linalg.eigvalsh(m)[0] > 0 and np.linalg.eigvalsh(0.5 * (dl + dl.T))[0] >= 0:
+                break
+        else:  # pragma: no cover - needs an absurd nominal model
+            raise RuntimeError(f"run {run}: no admissible perturbation in {_MAX_REDRAWS} draws")
+        redraws[i] = attempt
+        fm[i], fd[i], fq[i] = a, b, c
+        if mc.perturb_disturbance:
+            fa[i] = rng.uniform(alo, ahi, size=3)
+            ph[i] = rng.uniform(0.0, 2.0 * np.pi, size=3)
+    vessel = VesselParams(m0 * fm, d0 * fd, q0 * fq)
+    env0 = nominal.environment
+    from ..environment import EnvironmentParams
+    env = EnvironmentParams(constant=np.broadcast_to(env0.constant[0], (n, 3)),
+                            amplitude=env0.amplitude[0] * fa, frequency=np.broadcast_to(env0.frequency[0], (n, 3)),
+                            phase=ph, gm_sigma=np.broadcast_to(env0.gm_sigma[0], (n, 3)),
+                            gm_time_constant=np.broadcast_to(env0.gm_time_constant[0], (n, 3)))
+    plant = Plant(vessel, nominal.actuator.broadcast(n), env)
+    factors = {"mass_factor": fm, "linear_damping_factor": fd, "quadratic_damping_factor": fq,
+               "bias_amplitude_factor": fa, "bias_phase": ph, "redraws": redraws}
+    return plant, factors
+
+
+def _gm_rngs(seed: int, runs: np.ndarray) -> list[np.random.Generator]:
+    return [np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(2, int(r)))))
+            for r in runs]
+
+
+def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
+    """Compute runs ``start .. stop - 1`` for every controller of the scenario.
+
+    Returns plain arrays (leading axis: run; then controller), picklable and
+    savable with :func:`numpy.savez`: the factors, each metric
+    ``(n, n_controllers, 3)`` SI, ``diverged`` (n, c), ``diverged_time``
+    (n, c) s, ``diverged_quantity`` (n, c) str and, with ``save_every``,
+    ``t`` and time series ``eta``, ``eta_ref``, ``tau`` (n, c, S, 3).
+    """
+    sc = parse_scenario(spec.scenario)
+    rt = build_runtime(sc)
+    runs = np.arange(start, stop)
+    plant, factors = draw_plants(sc, rt.plant, spec.seed, runs)
+    n = len(runs)
+    names = list(rt.controllers)
+    out: dict[str, np.ndarray] = {"run": runs, **factors}
+    for mname in METRIC_NAMES:
+        out[mname] = np.full((n, len(names), 3), np.nan)
+    out["diverged"] = np.zeros((n, len(names)), dtype=bool)
+    out["diverged_time"] = np.full((n, len(names)), np.nan)
+    out["diverged_quantity"] = np.full((n, len(names)), "", dtype="<U32")
+    gm = plant.environment.has_gauss_markov
+    for ci, name in enumerate(names):
+        res = simulate(plant, rt.controllers[name], rt.reference, rt.settings,
+                       initial_eta=rt.initial_eta, initial_nu=rt.initial_nu, nominal=rt.nominal, name=name,
+                       record_every=spec.save_every, on_divergence="mask",
+                       rngs=_gm_rngs(spec.seed, runs) if gm else None)
+        for mname in METRIC_NAMES:
+            out[mname][:, ci] = getattr(res.metrics, mname)
+        out["diverged"][:, ci] = res.diverged
+        out["diverged_time"][:, ci] = res.diverged_time
+        out["diverged_quantity"][:, ci] = res.diverged_quantity
+        if spec.save_every:
+            for key in ("eta", "eta_ref", "tau"):
+                arr = getattr(res, key)
+                if key not in out:
+                    out[key] = np.full((n, len(names)) + arr.shape[1:], np.nan)
+                out[key][:, ci] = arr
+            out["t"] = res.t
+    return out
+
+
+def _chunk_path(d: Path, start: int) -> Path:
+    return d / SWEEP_DIR / f"chunk_{start:08d}.npz"
+
+
+def _save_chunk(d: Path, start: int, data: dict) -> None:
+    from ..io import atomic_open
+    path = _chunk_path(d, start)
+    with atomic_open(path, "wb") as fh:
+        np.savez(fh, **data)
+
+
+def _load_chunk(d: Path, start: int) -> dict | None:
+    path = _chunk_path(d, start)
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError):  # a damaged chunk is recomputed
+        return None
+
+
+def sweep_in_progress(d: Path, identity: dict) -> bool:
+    """True if ``d`` holds an unfinished sweep with this identity (so it may be resumed)."""
+    man = d / SWEEP_DIR / MANIFEST
+    if not man.exists():
+        return False
+    try:
+        data = json.loads(man.read_text())
+    except (OSError, ValueError):
+        return False
+    if data.get("identity") != identity:
+        return False
+    # Only the sweep's own files may be there.
+    allowed = {SWEEP_DIR, "provenance.json"}
+    return all(p.name in allowed for p in d.iterdir())
+
+
+def run_sweep(spec: SweepSpec, outdir: Path, identity: dict, *, workers: int = 1, dask_scheduler: str | None = None,
+              progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
+    """Compute (or resume) all chunks of a sweep into ``outdir/.sweep`` and assemble them.
+
+    ``progress(n_runs_done)`` is called as chunks finish. Returns the
+    assembled arrays, in run order.
+    """
+    from ..io import write_json
+    sweep = outdir / SWEEP_DIR
+    man = sweep / MANIFEST
+    if sweep.exists() and (not man.exists() or json.loads(man.read_text()).get("identity") != identity):
+        import shutil
+        shutil.rmtree(sweep)  # another sweep's chunks (only reachable with --force): never reuse them
+    sweep.mkdir(parents=True, exist_ok=True)
+    write_json(man, {"identity": identity})
+    chunks = spec.chunks()
+    done: dict[int, dict] = {}
+    for a, _ in chunks:
+        c = _load_chunk(outdir, a)
+        if c is not None:
+            done[a] = c
+    todo = [(a, b) for a, b in chunks if a not in done]
+    if progress:
+        progress(sum(len(c["run"]) for c in done.values()))
+
+    def finished(a, data):
+        _save_chunk(outdir, a, data)
+        done[a] = data
+        if progress:
+            progress(sum(len(c["run"]) for c in done.values()))
+
+    if todo:
+        if dask_scheduler:
+            _run_dask(spec, todo, dask_scheduler, finished)
+        elif workers <= 1 or len(todo) == 1:
+            for a, b in todo:
+                finished(a, run_chunk(spec, a, b))
+        else:
+            _run_processes(spec, todo, workers, finished)
+    return {k: np.concatenate([done[a][k] for a, _ in chunks]) if k != "t" else done[chunks[0][0]][k]
+            for k in done[chunks[0][0]]}
+
+
+def _run_processes(spec, todo, workers, finished):
+    import multiprocessing as mp
+    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as ex:
+        pending: dict[Future, int] = {ex.submit(run_chunk, spec, a, b): a for a, b in todo}
+        try:
+            while pending:
+                ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for f in ready:
+                    a = pending.pop(f)
+                    finished(a, f.result())
+        except BaseException:
+            for f in pending:
+                f.cancel()
+            ex.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _run_dask(spec, todo, address, finished):
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError as err:  # pragma: no cover - exercised only without the extra
+        raise RuntimeError("--dask-scheduler needs the optional extra: pip install 'shipdp[dask]'") from err
+    with Client(address, timeout="30s") as client:
+        futs = {client.submit(run_chunk, spec, a, b, pure=False): a for a, b in todo}
+        for f in as_completed(list(futs)):
+            finished(futs[f], f.result())
+
+
+_UNITS = {"rms_error": "m, m, rad", "max_abs_error": "m, m, rad", "final_error": "m, m, rad",
+          "control_energy": "N s, N s, N m s", "control_total_variation": "N, N, N m", "saturated_fraction": "1"}
+
+
+def to_dataset(data: dict, controllers: list[str], attrs: dict):
+    """The sweep as an :class:`xarray.Dataset` (dims run, controller, axis; SI)."""
+    import xarray as xr
+    axis = ["x", "y", "psi"]
+    v = {
+        "mass_factor": (("run", "row", "col"), data["mass_factor"]),
+        "linear_damping_factor": (("run", "row", "col"), data["linear_damping_factor"]),
+        "quadratic_damping_factor": (("run", "axis"), data["quadratic_damping_factor"]),
+        "bias_amplitude_factor": (("run", "axis"), data["bias_amplitude_factor"]),
+        "bias_phase": (("run", "axis"), data["bias_phase"], {"units": "rad"}),
+        "redraws": (("run",), data["redraws"]),
+        "status": (("run", "controller"), np.where(data["diverged"], "diverged", "ok").astype("<U8")),
+        "diverged_time": (("run", "controller"), data["diverged_time"], {"units": "s"}),
+        "diverged_quantity": (("run", "controller"), data["diverged_quantity"].astype("<U32")),
+    }
+    for m in METRIC_NAMES:
+        v[m] = (("run", "controller", "axis"), data[m], {"units": _UNITS[m]})
+    coords = {"run": data["run"], "controller": np.array(controllers, dtype="<U100"), "axis": axis}
+    if "eta" in data:
+        coords["time"] = ("time", data["t"], {"units": "s"})
+        for key, unit in (("eta", "m, m, rad"), ("eta_ref", "m, m, rad"), ("tau", "N, N, N m")):
+            v[key] = (("run", "controller", "time", "axis"), data[key], {"units": unit})
+    return xr.Dataset(v, coords=coords, attrs=attrs)
+
+
+_STATS = ("median", "iqr", "p95", "worst")
+
+
+def summarise(ds) -> list[dict]:
+    """Per controller and axis: median, IQR, 95th percentile and worst of RMS and max errors
+    over the runs that did not diverge, and the diverged fraction. Heading in degrees."""
+    rows = []
+    for ci, name in enumerate(ds["controller"].values.tolist()):
+        ok = ds["status"].values[:, ci] == "ok"
+        frac = float(1.0 - ok.mean())
+        for ai, axis in enumerate(("x", "y", "psi_deg")):
+            row = {"controller": name, "axis": axis, "unit": "deg" if axis == "psi_deg" else "m"}
+            for metric, short in (("rms_error", "rms"), ("max_abs_error", "max")):
+                vals = ds[metric].values[ok, ci, ai]
+                if axis == "psi_deg":
+                    vals = np.degrees(vals)
+                if vals.size:
+                    q25, q50, q75, q95 = np.percentile(vals, [25, 50, 75, 95])
+                    st = {"median": q50, "iqr": q75 - q25, "p95": q95, "worst": vals.max()}
+                else:
+                    st = dict.fromkeys(_STATS, float("nan"))
+                for k in _STATS:
+                    row[f"{short}_{k}"] = float(st[k])
+            row["diverged_fraction"] = frac
+            rows.append(row)
+    return rows
+
+
+def summary_csv(rows: list[dict]) -> str:
+    import csv
+    import io as _io
+    buf = _io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (format(v, ".10g") if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def summary_markdown(rows: list[dict], title: str, runs: int, seed: int) -> str:
+    head = ["controller", "axis", "RMS median", "RMS IQR", "RMS p95", "RMS worst", "max median", "max p95",
+            "max worst", "diverged"]
+    out = [f"# Monte Carlo summary: {title}", "", f"{runs} runs, seed {seed}. Errors in m (x, y) and deg (psi); "
+           "statistics over the runs that did not diverge.", "", "| " + " | ".join(head) + " |",
+           "|" + "---|" * len(head)]
+    for r in rows:
+        vals = [r["controller"], r["axis"]] + [f"{r[k]:.4g}" for k in (
+            "rms_median", "rms_iqr", "rms_p95", "rms_worst", "max_median", "max_p95", "max_worst")]
+        vals.append(f"{100 * r['diverged_fraction']:.1f} %")
+        out.append("| " + " | ".join(vals) + " |")
+    return "\n".join(out) + "\n"
+
+
+def plot_distributions(ds, title: str):
+    """Box plots of the RMS error per axis, one box per controller."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = ds["controller"].values.tolist()
+    fig, axes = plt.subplots(1, 3, figsize=(11, 4), constrained_layout=True)
+    for ai, (ax, lab) in enumerate(zip(axes, ("RMS x error [m]", "RMS y error [m]", "RMS psi error [deg]"))):
+        data = []
+        for ci in range(len(names)):
+            ok = ds["status"].values[:, ci] == "ok"
+            v = ds["rms_error"].values[ok, ci, ai]
+            data.append(np.degrees(v) if ai == 2 else v)
+        ax.boxplot(data, tick_labels=names, showfliers=True)
+        ax.set_ylabel(lab)
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(axis="x", rotation=20)
+    fig.suptitle(title)
+    return fig
+
+
+def write_outputs(outdir: Path, data: dict, controllers: list[str], attrs: dict, title: str, runs: int,
+                  seed: int) -> list[dict]:
+    """Write runs.nc, runs.mat, summary.csv, summary.md and the box plots (all atomically)."""
+    from ..io import atomic_write_text, write_mat
+    from ..plotting import save_figure
+    ds = to_dataset(data, controllers, attrs)
+    tmp = outdir / ".runs.nc.tmp"
+    try:
+        ds.to_netcdf(tmp, engine="h5netcdf")
+        os.replace(tmp, outdir / "runs.nc")
+    finally:
+        tmp.unlink(missing_ok=True)
+    mat = {k: v for k, v in data.items() if v.dtype.kind != "U"}
+    mat["controllers"] = np.array(controllers, dtype=object)
+    mat["status"] = np.where(data["diverged"], "diverged", "ok").astype(object)
+    write_mat(outdir / "runs.mat", mat)
+    rows = summarise(ds)
+    atomic_write_text(outdir / "summary.csv", summary_csv(rows))
+    atomic_write_text(outdir / "summary.md", summary_markdown(rows, title, runs, seed))
+    save_figure(plot_distributions(ds, f"{title}: {runs} perturbed plants"), outdir / "rms_boxplots")
+    return rows
+
+
+def finish_sweep(outdir: Path) -> None:
+    """Remove the chunk store once the final files are in place."""
+    import shutil
+    shutil.rmtree(outdir / SWEEP_DIR, ignore_errors=True)
+
+
+def scenario_for_sweep(sc: Scenario) -> dict:
+    """Plain-data scenario as shipped to workers."""
+    return scenario_dict(sc)
+
+
+def default_workers() -> int:
+    return max(os.cpu_count() or 1, 1)
