@@ -60,8 +60,8 @@ def metrics_table(controllers: dict, title: str = "metrics") -> Table:
     """Rich table of the main metrics of a ``controllers`` metrics mapping."""
     t = Table(title=title, show_lines=False)
     t.add_column("controller")
-    for head in ("RMS x [m]", "RMS y [m]", "RMS psi [deg]", "max|x| [m]", "max|y| [m]", "max|psi| [deg]",
-                 "final x [m]", "final y [m]", "final psi [deg]", "sat x/y/psi"):
+    for head in ("RMS x (m)", "RMS y (m)", "RMS psi (deg)", "max|x| (m)", "max|y| (m)", "max|psi| (deg)",
+                 "final x (m)", "final y (m)", "final psi (deg)", "sat x/y/psi"):
         t.add_column(head, justify="right")
     for name, m in controllers.items():
         r, mx, f, s = m["rms_error"], m["max_abs_error"], m["final_error"], m["saturated_fraction"]
@@ -92,7 +92,7 @@ def check(scenario: Path = typer.Argument(..., help="scenario TOML file")):
     rows = feasibility(rt)
     t = Table(title=f"feasibility of {rt.scenario.name!r} (duration {rt.settings.duration:g} s)")
     for head in ("axis", "max steady speed", "conservative", "reference peak", "peak/max", "step",
-                 "time at max speed [s]", "verdict"):
+                 "time at max speed (s)", "verdict"):
         t.add_column(head, justify="right" if head != "axis" else "left")
     for a in rows:
         unit, k = ("deg/s", math.degrees(1)) if a.axis.startswith("yaw") else ("m/s", 1.0)
