@@ -50,7 +50,9 @@ class Plant:
         return Plant(self.vessel.broadcast(n), self.actuator.broadcast(n), self.environment.broadcast(n))
 
     def take(self, index) -> "Plant":
-        return Plant(self.vessel.take(index), self.actuator.take(index), self.environment.take(index))
+        # broadcast first: a shared (batch 1) actuator or environment has no row ``index``
+        p = self.broadcast(self.batch_size)
+        return Plant(p.vessel.take(index), p.actuator.take(index), p.environment.take(index))
 
 
 @dataclass(frozen=True)
