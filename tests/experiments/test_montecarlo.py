@@ -1,0 +1,196 @@
+"""Monte Carlo sweeps: reproducible draws, executor independence, resume, isolation, Dask, summaries."""
+
+from __future__ import annotations
+
+import csv
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+from pydantic import BaseModel, ConfigDict
+
+from shipdp.controllers import register
+from shipdp.experiments import montecarlo as mc
+from shipdp.io import canonical_hash
+from shipdp.scenario import build_runtime, parse_scenario, scenario_dict
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+
+def _scenario(duration=20.0, controllers=None) -> dict:
+    with open(EXAMPLES / "xia2013-pid.toml", "rb") as fh:
+        d = tomllib.load(fh)
+    d["simulation"]["duration"] = duration
+    d["simulation"]["controller_period"] = 0.1
+    if controllers is not None:
+        d["controller"] = controllers
+    return d
+
+
+def _spec(d, runs, chunk, seed=7, save_every=None):
+    sc = parse_scenario(d)
+    spec = mc.SweepSpec(scenario=scenario_dict(sc), seed=seed, runs=runs, chunk_size=chunk, save_every=save_every)
+    return spec, spec.identity(canonical_hash(scenario_dict(sc)))
+
+
+def test_draws_reproducible_and_spd():
+    sc = parse_scenario(_scenario())
+    rt = build_runtime(sc)
+    p1, f1 = mc.draw_plants(sc, rt.plant, 3, np.arange(0, 40))
+    p2, f2 = mc.draw_plants(sc, rt.plant, 3, np.arange(25, 40))
+    # the same run index gives the same plant, whatever else is drawn with it
+    np.testing.assert_array_equal(p1.vessel.mass[25:], p2.vessel.mass)
+    np.testing.assert_array_equal(f1["quadratic_damping_factor"][25:], f2["quadratic_damping_factor"])
+    m = p1.vessel.mass
+    np.testing.assert_array_equal(m, np.swapaxes(m, 1, 2))
+    assert np.all(np.linalg.eigvalsh(m)[:, 0] > 0)
+    for key in ("mass_factor", "linear_damping_factor", "quadratic_damping_factor"):
+        assert np.all((f1[key] >= 0.5) & (f1[key] <= 1.5))
+    # zero entries of the nominal stay zero; non-zero ones really vary
+    assert np.all(m[:, 0, 1] == 0)
+    assert np.std(m[:, 0, 0]) > 0.1 * np.mean(m[:, 0, 0])
+    _, f3 = mc.draw_plants(sc, rt.plant, 4, np.arange(0, 40))
+    assert not np.array_equal(f1["mass_factor"], f3["mass_factor"])
+
+
+def test_redraw_keeps_every_draw_positive_definite():
+    # the paper's M loses definiteness for some factor combinations: those must be redrawn
+    d = _scenario()
+    d["montecarlo"] = {"scale_range": [0.1, 1.9]}
+    sc = parse_scenario(d)
+    rt = build_runtime(sc)
+    p, f = mc.draw_plants(sc, rt.plant, 0, np.arange(300))
+    assert f["redraws"].sum() > 0
+    assert np.all(np.linalg.eigvalsh(p.vessel.mass)[:, 0] > 0)
+
+
+def test_chunked_multiworker_equals_single_process(tmp_path):
+    d = _scenario()
+    spec1, id1 = _spec(d, runs=10, chunk=10)
+    spec2, id2 = _spec(d, runs=10, chunk=3)
+    a = mc.run_sweep(spec1, tmp_path / "a", id1, workers=1)
+    b = mc.run_sweep(spec2, tmp_path / "b", id2, workers=2)
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+
+
+def test_resume_after_interruption_is_byte_identical(tmp_path):
+    d = _scenario()
+    spec, ident = _spec(d, runs=9, chunk=3)
+    names = list(parse_scenario(d).controller)
+    names = [c.name for c in names]
+
+    def finish(outdir):
+        data = mc.run_sweep(spec, outdir, ident, workers=1)
+        mc.write_outputs(outdir, data, names, {"seed": 7}, "t", 9, 7)
+        return data
+
+    full = finish(tmp_path / "full")
+
+    calls = []
+
+    def interrupt(n_done):
+        calls.append(n_done)
+        if n_done >= 3:
+            raise KeyboardInterrupt
+
+    part = tmp_path / "part"
+    with pytest.raises(KeyboardInterrupt):
+        mc.run_sweep(spec, part, ident, workers=1, progress=interrupt)
+    chunks = sorted((part / mc.SWEEP_DIR).glob("chunk_*.npz"))
+    assert len(chunks) == 1  # one chunk finished before the interruption
+    assert mc.sweep_in_progress(part, ident)
+    seen = []
+    data = mc.run_sweep(spec, part, ident, workers=1, progress=seen.append)
+    assert seen[0] == 3  # resumed from the saved chunk
+    mc.write_outputs(part, data, names, {"seed": 7}, "t", 9, 7)
+    np.testing.assert_array_equal(data["run"], np.arange(9))
+    assert (part / "runs.nc").read_bytes() == (tmp_path / "full" / "runs.nc").read_bytes()
+    for k in full:
+        np.testing.assert_array_equal(full[k], data[k])
+
+
+class _SwitchOptions(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    force: list[float]
+    threshold: float
+
+
+@dataclass(frozen=True)
+class _Switch:
+    """Open-loop push that returns NaN once a vessel's surge speed passes a threshold."""
+
+    force: tuple
+    threshold: float
+
+    def init(self, ctx, meas, ref):
+        return np.broadcast_to(np.asarray(self.force, float), (ctx.batch_size, 3)).copy()
+
+    def step(self, state, meas, ref):
+        cmd = state.copy()
+        cmd[meas.nu[:, 0] > self.threshold] = np.nan
+        return cmd, state
+
+
+register("test-switch", _SwitchOptions, lambda o: _Switch(tuple(o.force), o.threshold))
+
+
+def test_diverging_runs_are_isolated(tmp_path):
+    push = [1.5e5, 0.0, 0.0]
+    ctrls = [{"name": "switch", "type": "test-switch", "force": push, "threshold": 0.028},
+             {"name": "plain", "type": "open-loop", "force": push}]
+    spec, ident = _spec(_scenario(duration=30.0, controllers=ctrls), runs=24, chunk=8)
+    data = mc.run_sweep(spec, tmp_path / "s", ident, workers=1)
+    div = data["diverged"][:, 0]
+    assert 0 < div.sum() < 24, "the threshold must split the sample"
+    assert not data["diverged"][:, 1].any()
+    assert np.all(data["diverged_quantity"][div, 0] == "command")
+    assert np.all(np.isfinite(data["diverged_time"][div, 0]))
+    assert np.all(np.isnan(data["rms_error"][div, 0]))
+    # runs that never crossed the threshold are exactly the plain push
+    np.testing.assert_array_equal(data["rms_error"][~div, 0], data["rms_error"][~div, 1])
+    np.testing.assert_array_equal(data["control_energy"][~div, 0], data["control_energy"][~div, 1])
+
+
+def test_dask_local_cluster_matches_processes(tmp_path):
+    distributed = pytest.importorskip("dask.distributed", reason="the dask extra is part of the test extras")
+    spec, ident = _spec(_scenario(duration=10.0), runs=6, chunk=2)
+    local = mc.run_sweep(spec, tmp_path / "local", ident, workers=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        remote = mc.run_sweep(spec, tmp_path / "dask", ident, dask_scheduler=cluster.scheduler_address)
+    for k in local:
+        np.testing.assert_array_equal(local[k], remote[k], err_msg=k)
+
+
+def test_summary_matches_numpy_on_runs_nc(tmp_path):
+    d = _scenario()
+    spec, ident = _spec(d, runs=12, chunk=6, save_every=10)
+    out = tmp_path / "o"
+    data = mc.run_sweep(spec, out, ident, workers=1)
+    names = [c["name"] for c in d["controller"]]
+    mc.write_outputs(out, data, names, {"seed": 7}, "t", 12, 7)
+    for f in ("runs.nc", "runs.mat", "summary.csv", "summary.md", "rms_boxplots.png"):
+        assert (out / f).stat().st_size > 0
+    ds = xr.open_dataset(out / "runs.nc", engine="h5netcdf")
+    assert ds.sizes["run"] == 12 and ds.sizes["controller"] == 2
+    assert ds["eta"].shape == (12, 2, 21, 3)  # 20 s at 0.1 s, every 10th sample
+    with open(out / "summary.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        ci = names.index(r["controller"])
+        ai = ["x", "y", "psi_deg"].index(r["axis"])
+        ok = ds["status"].values[:, ci] == "ok"
+        v = ds["rms_error"].values[ok, ci, ai]
+        mx = ds["max_abs_error"].values[ok, ci, ai]
+        if ai == 2:
+            v, mx = np.degrees(v), np.degrees(mx)
+        assert float(r["rms_median"]) == pytest.approx(np.median(v), rel=1e-9)
+        assert float(r["rms_iqr"]) == pytest.approx(np.subtract(*np.percentile(v, [75, 25])), rel=1e-9)
+        assert float(r["rms_p95"]) == pytest.approx(np.percentile(v, 95), rel=1e-9)
+        assert float(r["max_worst"]) == pytest.approx(mx.max(), rel=1e-9)
+        assert float(r["diverged_fraction"]) == pytest.approx(1 - ok.mean())
+    ds.close()
