@@ -1,0 +1,551 @@
+"""Safe, deterministic output files (issue 6, item 4).
+
+Every file is written to a temporary name in its final directory
+(``.<name>.<random>.tmp``), flushed and fsynced, then renamed into place with
+:func:`os.replace`. A process killed at any moment therefore leaves either the
+complete new file, the old file, or nothing under the final name (at worst a
+hidden ``.tmp`` file beside it). On an exception the temporary file is removed.
+
+Functions here consume :class:`~shipdp.simulate.SimulationResult` objects and
+plain data; they never run a simulation. Values are SI (rad, rad/s) unless a
+key or column name says otherwise.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import hashlib
+import io
+import json
+import math
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import tempfile
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Callable, Iterator, Mapping, NamedTuple, Sequence
+
+import numpy as np
+
+__all__ = [
+    "atomic_open", "atomic_path", "atomic_write_bytes", "atomic_write_text",
+    "OutputDirError", "prepare_output_dir",
+    "to_plain", "write_json", "canonical_json", "canonical_hash",
+    "TIMESERIES_COLUMNS", "TimeseriesFrame", "timeseries_frame", "write_timeseries_csv",
+    "write_mat", "provenance", "write_provenance",
+    "INCOMPLETE_MARKER", "PROVENANCE_FILE", "write_incomplete_marker", "clear_incomplete_marker",
+    "is_incomplete",
+]
+
+#: Name of the marker file that flags an output directory as incomplete.
+INCOMPLETE_MARKER = "INCOMPLETE"
+#: Name of the provenance file in every output directory.
+PROVENANCE_FILE = "provenance.json"
+
+#: Leading columns of ``timeseries.csv``, in order (issue 2, item 11).
+TIMESERIES_COLUMNS = ("controller", "t", "x", "y", "psi", "u", "v", "r", "x_ref", "y_ref", "psi_ref",
+                      "tau_x", "tau_y", "tau_n", "tau_cmd_x", "tau_cmd_y", "tau_cmd_n")
+
+
+# --------------------------------------------------------------------------- atomic writes
+
+def _read_umask() -> int:
+    # os.umask can only be read by setting it; do it once, at import time.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _read_umask()
+
+
+def _fsync_dir(directory: Path) -> None:
+    """Make the rename itself durable (POSIX); harmless where unsupported."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _temp_for(path: Path) -> tuple[int, Path]:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    return fd, Path(tmp)
+
+
+def _final_mode(path: Path) -> int:
+    # mkstemp creates 0600; give the result the mode a plain open() would,
+    # or keep the mode of the file being replaced.
+    try:
+        return path.stat().st_mode & 0o7777
+    except OSError:
+        return 0o666 & ~_UMASK
+
+
+def _commit(tmp: Path, path: Path) -> None:
+    os.chmod(tmp, _final_mode(path))
+    os.replace(tmp, path)
+    _fsync_dir(path.parent)
+
+
+def _discard(tmp: Path) -> None:
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(tmp)
+
+
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike, mode: str = "w", **kwargs) -> Iterator[io.IOBase]:
+    """Open a temporary file that replaces ``path`` when the block exits cleanly.
+
+    Parameters
+    ----------
+    path : path-like
+        Final file name; its directory must exist.
+    mode : {"w", "wt", "wb"}
+        Write mode. Text mode defaults to ``encoding="utf-8"``.
+    **kwargs
+        Passed to :func:`open` (``newline``, ``encoding``, ...).
+
+    Yields
+    ------
+    file object
+        Writes go to ``.<name>.<random>.tmp`` beside ``path``. On a clean exit
+        the file is flushed, fsynced and renamed onto ``path``; on an exception
+        it is deleted and ``path`` is untouched.
+    """
+    if mode not in ("w", "wt", "wb"):
+        raise ValueError(f"atomic_open needs mode 'w', 'wt' or 'wb', got {mode!r}")
+    path = Path(path)
+    if "b" not in mode:
+        kwargs.setdefault("encoding", "utf-8")
+    fd, tmp = _temp_for(path)
+    try:
+        try:
+            f = open(fd, mode, **kwargs)
+        except BaseException:
+            os.close(fd)
+            raise
+        with f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        _commit(tmp, path)
+    except BaseException:
+        _discard(tmp)
+        raise
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` for writers that need a file name.
+
+    For libraries that open the file themselves (netCDF via xarray, HDF5). The
+    temporary file exists (empty) when yielded; the writer overwrites it. On a
+    clean exit it is fsynced and renamed onto ``path``; on an exception it is
+    deleted.
+    """
+    path = Path(path)
+    fd, tmp = _temp_for(path)
+    os.close(fd)
+    try:
+        yield tmp
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        _commit(tmp, path)
+    except BaseException:
+        _discard(tmp)
+        raise
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_open`). Returns the path."""
+    with atomic_open(path, "wb") as f:
+        f.write(data)
+    return Path(path)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` (UTF-8, ``\\n`` line ends on every platform) to ``path`` atomically."""
+    with atomic_open(path, "w", newline="\n") as f:
+        f.write(text)
+    return Path(path)
+
+
+# --------------------------------------------------------------------------- output directory
+
+class OutputDirError(Exception):
+    """The output directory cannot be used; the message is one line for the user."""
+
+
+def prepare_output_dir(path: str | os.PathLike, force: bool = False,
+                       allow: Callable[[Path], bool] | None = None) -> Path:
+    """Create the output directory, refusing to mix a new run into old results.
+
+    Parameters
+    ----------
+    path : path-like
+        Directory to create (parents too). It may exist if it is empty.
+    force : bool
+        Accept an existing non-empty directory. Existing files are overwritten
+        as the new ones are written; nothing is deleted.
+    allow : callable(Path) -> bool, optional
+        Called for an existing non-empty directory; returning True accepts it
+        without ``force`` (e.g. resuming an unfinished Monte Carlo sweep of the
+        same scenario and seed).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    OutputDirError
+        Non-empty directory without ``force`` or ``allow``; a path that is not
+        a directory; a directory that cannot be created.
+    """
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise OutputDirError(f"output path {str(p)!r} exists and is not a directory")
+    if p.is_dir():
+        try:
+            nonempty = any(p.iterdir())
+        except OSError as e:
+            raise OutputDirError(f"cannot read output directory {str(p)!r}: {e.strerror or e}") from None
+        if nonempty and not (allow is not None and allow(p)) and not force:
+            raise OutputDirError(f"output directory {str(p)!r} is not empty; pass --force to write into it anyway")
+        return p
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputDirError(f"cannot create output directory {str(p)!r}: {e.strerror or e}") from None
+    return p
+
+
+# --------------------------------------------------------------------------- JSON
+
+def to_plain(obj: Any, *, nonfinite: str = "null") -> Any:
+    """Convert ``obj`` into JSON-ready plain data.
+
+    NumPy scalars and arrays become Python numbers and (nested) lists, tuples
+    become lists, mapping keys become ``str``, :class:`~pathlib.Path` becomes
+    ``str``. Non-finite floats become ``None`` (``nonfinite="null"``) or are
+    kept (``nonfinite="keep"``).
+
+    Raises
+    ------
+    TypeError
+        For any other type (so nothing is silently stringified).
+    """
+    if isinstance(obj, Mapping):
+        return {str(k): to_plain(v, nonfinite=nonfinite) for k, v in obj.items()}
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return None if (nonfinite == "null" and not math.isfinite(v)) else v
+    if obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.kind not in "biuf":
+            raise TypeError(f"cannot write an array of dtype {obj.dtype} as JSON")
+        return to_plain(obj.tolist(), nonfinite=nonfinite)
+    if isinstance(obj, (list, tuple)):
+        return [to_plain(v, nonfinite=nonfinite) for v in obj]
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    raise TypeError(f"cannot write an object of type {type(obj).__name__} as JSON")
+
+
+def write_json(path: str | os.PathLike, obj: Any) -> Path:
+    """Write ``obj`` as JSON, atomically and deterministically.
+
+    ``indent=2``, keys in insertion order, non-finite floats written as
+    ``null`` (never ``NaN``), NumPy values converted, UTF-8, trailing newline.
+    Floats use Python's shortest round-trip representation.
+    """
+    text = json.dumps(to_plain(obj), indent=2, sort_keys=False, allow_nan=False, ensure_ascii=False)
+    return atomic_write_text(path, text + "\n")
+
+
+def canonical_json(obj: Any) -> str:
+    """Canonical JSON of plain data: sorted keys, no whitespace, floats by ``repr``.
+
+    Non-finite floats are kept as ``NaN``/``Infinity`` tokens so that they
+    still hash distinctly. Integers and floats stay distinct (``1`` is not
+    ``1.0``), so hash a validated, normalised scenario.
+    """
+    return json.dumps(to_plain(obj, nonfinite="keep"), sort_keys=True, separators=(",", ":"),
+                      ensure_ascii=False, allow_nan=True)
+
+
+def canonical_hash(obj: Any) -> str:
+    """SHA-256 (hex) of :func:`canonical_json` of a plain-data scenario dict."""
+    return hashlib.sha256(canonical_json(obj).encode("utf-8")).hexdigest()
+
+
+# --------------------------------------------------------------------------- time series
+
+class TimeseriesFrame(NamedTuple):
+    """Tabular form of recorded results, one row per controller and sample.
+
+    Attributes
+    ----------
+    header : list of str
+        All column names, starting with :data:`TIMESERIES_COLUMNS`.
+    controller : list of str
+        Controller name of each row (R,).
+    data : ndarray, shape (R, len(header) - 1)
+        Numeric columns (everything after ``controller``), SI units; NaN where
+        a controller lacks a diagnostic column.
+    present : ndarray of bool, same shape as ``data``
+        False where the row's controller has no such column (written as an
+        empty cell), so a genuine NaN value stays distinguishable.
+    """
+
+    header: list
+    controller: list
+    data: np.ndarray
+    present: np.ndarray
+
+
+def _diag_columns(result) -> list[tuple[str, int, str]]:
+    """``(diagnostic name, component, column name)`` for one result, in order."""
+    cols_spec = dict(result.diagnostic_columns or {})
+    diags = dict(result.diagnostics or {})
+    names = list(cols_spec) + [n for n in diags if n not in cols_spec]
+    out = []
+    for name in names:
+        k = None
+        if name in diags:
+            arr = np.asarray(diags[name])
+            k = int(np.prod(arr.shape[2:])) if arr.ndim > 2 else 1
+        cols = list(cols_spec.get(name) or [])
+        if not cols:
+            cols = [name] if k == 1 else [f"{name}_{i}" for i in range(k or 0)]
+        if k is not None and len(cols) != k:
+            raise ValueError(f"controller {result.controller_name!r}: diagnostic {name!r} has {k} "
+                             f"columns but diagnostic_columns names {len(cols)}")
+        out.extend((name, i, c) for i, c in enumerate(cols))
+    return out
+
+
+def timeseries_frame(results: Mapping[str, Any], vessel: int = 0) -> TimeseriesFrame:
+    """Table of every recorded sample of every result, for one vessel of the batch.
+
+    Parameters
+    ----------
+    results : dict of str -> SimulationResult
+        Keyed by controller name, in output order.
+    vessel : int
+        Index in each result's batch.
+
+    Returns
+    -------
+    TimeseriesFrame
+        Columns :data:`TIMESERIES_COLUMNS`, then the union of all diagnostic
+        columns in first-seen order.
+    """
+    base = list(TIMESERIES_COLUMNS)
+    per_result = {}
+    extra: list[str] = []
+    for cname, res in results.items():
+        if res.eta is None:
+            raise ValueError(f"controller {cname!r}: the result holds no time series (record_every=None)")
+        spec = _diag_columns(res)
+        for _, _, col in spec:
+            if col in base:
+                raise ValueError(f"controller {cname!r}: diagnostic column {col!r} clashes with a state column")
+            if col not in extra:
+                extra.append(col)
+        seen = [c for _, _, c in spec]
+        if len(set(seen)) != len(seen):
+            raise ValueError(f"controller {cname!r}: duplicate diagnostic column names")
+        per_result[cname] = spec
+    header = base + extra
+    col_index = {c: i for i, c in enumerate(header[1:])}
+
+    blocks, present_blocks, names = [], [], []
+    for cname, res in results.items():
+        s = res.t.shape[0]
+        block = np.full((s, len(header) - 1), np.nan)
+        pres = np.zeros(block.shape, dtype=bool)
+        block[:, 0] = res.t
+        for j, arr in enumerate((res.eta, res.nu, res.eta_ref, res.tau, res.tau_cmd)):
+            block[:, 1 + 3 * j:4 + 3 * j] = arr[vessel]
+        pres[:, :len(base) - 1] = True
+        diags = res.diagnostics or {}
+        for dname, comp, col in per_result[cname]:
+            ci = col_index[col]
+            pres[:, ci] = True
+            if dname in diags:
+                block[:, ci] = np.asarray(diags[dname])[vessel].reshape(s, -1)[:, comp]
+        blocks.append(block)
+        present_blocks.append(pres)
+        names.extend([cname] * s)
+    width = len(header) - 1
+    data = np.concatenate(blocks) if blocks else np.zeros((0, width))
+    present = np.concatenate(present_blocks) if present_blocks else np.zeros((0, width), dtype=bool)
+    return TimeseriesFrame(header, names, data, present)
+
+
+def write_timeseries_csv(path: str | os.PathLike, results: Mapping[str, Any], vessel: int = 0) -> Path:
+    """Write :func:`timeseries_frame` as CSV, atomically.
+
+    Floats are written with ``repr`` (shortest exact round-trip, ``nan`` and
+    ``inf`` as such); cells of a diagnostic column that a controller lacks
+    are empty. Line ends are ``\\n``.
+    """
+    frame = timeseries_frame(results, vessel=vessel)
+    fmt = float.__repr__
+    with atomic_open(path, "w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(frame.header)
+        for name, row, pres in zip(frame.controller, frame.data.tolist(), frame.present.tolist()):
+            w.writerow([name, *(fmt(v) if p else "" for v, p in zip(row, pres))])
+    return Path(path)
+
+
+# --------------------------------------------------------------------------- MATLAB
+
+def write_mat(path: str | os.PathLike, data: Mapping[str, Any], **kwargs) -> Path:
+    """Write ``data`` with :func:`scipy.io.savemat`, atomically.
+
+    ``kwargs`` go to ``savemat`` (e.g. ``do_compression=True``).
+    """
+    from scipy.io import savemat
+
+    with atomic_open(path, "wb") as f:
+        savemat(f, dict(data), **kwargs)
+    return Path(path)
+
+
+# --------------------------------------------------------------------------- provenance
+
+def _git(args: Sequence[str], cwd: Path, timeout: float) -> str | None:
+    try:
+        out = subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                             check=False, stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def _git_info(timeout: float = 2.0) -> tuple[str | None, bool | None]:
+    """Revision and dirty flag of the git checkout holding this package, if any."""
+    import shipdp
+
+    src = Path(shipdp.__file__).resolve().parent
+    # Only trust the repository if it tracks this package: an installed copy
+    # inside some unrelated repository must not report that one's revision.
+    if _git(["ls-files", "--error-unmatch", "__init__.py"], src, timeout) is None:
+        return None, None
+    rev = _git(["rev-parse", "HEAD"], src, timeout)
+    if rev is None:
+        return None, None
+    status = _git(["status", "--porcelain", "--untracked-files=no"], src, timeout)
+    return rev, (None if status is None else bool(status))
+
+
+def _version(module: str) -> str | None:
+    try:
+        return __import__(module).__version__
+    except Exception:  # noqa: BLE001 - a missing optional package is just "unknown"
+        return None
+
+
+def provenance(scenario_hash: str | None, seed: int | None, argv: Sequence[str] | None = None,
+               extra: Mapping[str, Any] | None = None) -> dict:
+    """Where and how a result was produced.
+
+    Parameters
+    ----------
+    scenario_hash : str or None
+        :func:`canonical_hash` of the scenario.
+    seed : int or None
+        Random seed of the run.
+    argv : sequence of str, optional
+        Command line; defaults to :data:`sys.argv`.
+    extra : mapping, optional
+        Additional keys, appended last.
+
+    Returns
+    -------
+    dict
+        ``shipdp_version``, ``git_revision`` (None outside a checkout),
+        ``git_dirty`` (tracked files modified; None if unknown),
+        ``python_version``, ``numpy_version``, ``scipy_version``,
+        ``xarray_version``, ``matplotlib_version``, ``platform``,
+        ``timestamp_utc`` (ISO 8601), ``scenario_hash``, ``seed``,
+        ``argv`` (list) and ``command_line`` (shell-quoted string).
+    """
+    import shipdp
+
+    argv = list(sys.argv if argv is None else argv)
+    rev, dirty = _git_info()
+    out = {
+        "shipdp_version": shipdp.__version__,
+        "git_revision": rev,
+        "git_dirty": dirty,
+        "python_version": platform.python_version(),
+        "numpy_version": np.__version__,
+        "scipy_version": _version("scipy"),
+        "xarray_version": _version("xarray"),
+        "matplotlib_version": _version("matplotlib"),
+        "platform": platform.platform(),
+        "timestamp_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "scenario_hash": scenario_hash,
+        "seed": None if seed is None else int(seed),
+        "argv": [str(a) for a in argv],
+        "command_line": shlex.join(str(a) for a in argv),
+    }
+    if extra:
+        out.update(to_plain(dict(extra)))
+    return out
+
+
+def write_provenance(directory: str | os.PathLike, scenario_hash: str | None, seed: int | None,
+                     argv: Sequence[str] | None = None, extra: Mapping[str, Any] | None = None) -> Path:
+    """Write :func:`provenance` to ``directory/provenance.json``; returns its path."""
+    return write_json(Path(directory) / PROVENANCE_FILE, provenance(scenario_hash, seed, argv, extra))
+
+
+# --------------------------------------------------------------------------- incomplete marker
+
+def write_incomplete_marker(directory: str | os.PathLike, reason: str) -> Path:
+    """Flag ``directory`` as holding incomplete output (e.g. data up to a divergence).
+
+    Writes ``directory/INCOMPLETE`` holding ``reason`` and a newline. Writing
+    it before a run starts and clearing it after the last file also flags a
+    run that was killed.
+    """
+    text = " ".join(str(reason).split()) or "incomplete"
+    return atomic_write_text(Path(directory) / INCOMPLETE_MARKER, text + "\n")
+
+
+def clear_incomplete_marker(directory: str | os.PathLike) -> bool:
+    """Remove the ``INCOMPLETE`` marker; True if there was one."""
+    try:
+        os.unlink(Path(directory) / INCOMPLETE_MARKER)
+    except FileNotFoundError:
+        return False
+    _fsync_dir(Path(directory))
+    return True
+
+
+def is_incomplete(directory: str | os.PathLike) -> bool:
+    """Whether ``directory`` carries the ``INCOMPLETE`` marker."""
+    return (Path(directory) / INCOMPLETE_MARKER).is_file()

@@ -1,0 +1,313 @@
+"""Tests of shipdp.plotting: figure structure, labels with units, plotted data, saving."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from shipdp import plotting
+from shipdp.actuator import ActuatorParams
+from shipdp.controllers.open_loop import OpenLoop
+from shipdp.controllers.pid import PID
+from shipdp.environment import EnvironmentParams
+from shipdp.reference import ReferenceParams
+from shipdp.simulate import Plant, SimulationSettings, simulate
+from shipdp.vessel import VesselParams, vessel_preset, wrap_angle
+
+LIMIT = np.array([2e5, 1.5e5, 1.5e7])
+
+
+class _DiagState(NamedTuple):
+    t: float
+    nu: np.ndarray
+
+
+class DiagController:
+    """Zero force, with diagnostics of 3, 1 and 5 columns (the last has no known unit)."""
+
+    diagnostic_columns = {
+        "fhat": ["fhat_x", "fhat_y", "fhat_psi"],
+        "theta_norm": ["theta_norm"],
+        "weights": [f"w{i}" for i in range(5)],
+    }
+
+    def init(self, context, measurement, reference):
+        return _DiagState(measurement.t, measurement.nu.copy())
+
+    def step(self, state, measurement, reference):
+        return np.zeros_like(measurement.nu), _DiagState(measurement.t, measurement.nu.copy())
+
+    def diagnostics(self, state):
+        n = state.nu.shape[0]
+        t = state.t
+        return {
+            "fhat": np.tile(np.array([1e5, 2e5, 3e7]) * np.sin(0.2 * t), (n, 1)),
+            "theta_norm": np.full((n, 1), 1.0 + t),
+            "weights": np.tile(np.arange(5.0) * t, (n, 1)),
+        }
+
+
+def _run(controller, name, duration=20.0):
+    vessel = VesselParams(**vessel_preset("xia2013"))
+    plant = Plant(vessel, ActuatorParams(LIMIT, [6e4] * 3, [5e4] * 3),
+                  EnvironmentParams(amplitude=[2.5e4, 2.5e4, 2.5e5], frequency=0.1))
+    ref = ReferenceParams(setpoint=[2.0, 1.0, np.radians(5.0)], natural_frequency=0.05)
+    return simulate(plant, controller, ref, SimulationSettings(duration, 0.05), name=name,
+                    initial_eta=np.zeros(3), initial_nu=np.zeros(3))
+
+
+@pytest.fixture(scope="module")
+def results():
+    return {"pid": _run(PID(), "pid"), "push": _run(OpenLoop((1e5, -5e4, 4e6)), "push", duration=12.0)}
+
+
+@pytest.fixture(scope="module")
+def diag_result():
+    return _run(DiagController(), "adaptive", duration=10.0)
+
+
+def _lines(ax):
+    return [ln for ln in ax.get_lines()]
+
+
+def _legend_texts(fig: Figure) -> list[str]:
+    texts = []
+    for leg in fig.legends + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]:
+        texts += [t.get_text() for t in leg.get_texts()]
+    return texts
+
+
+# --------------------------------------------------------------------------- tracking errors
+
+
+def test_tracking_errors_structure_and_labels(results):
+    fig = plotting.plot_tracking_errors(results, title="demo")
+    assert isinstance(fig, Figure)
+    axes = fig.axes
+    assert len(axes) == 3
+    assert [ax.get_ylabel() for ax in axes] == [r"$x_e$ [m]", r"$y_e$ [m]", r"$\psi_e$ [deg]"]
+    assert axes[-1].get_xlabel() == "t [s]"
+    for ax in axes:
+        assert len(_lines(ax)) == len(results)
+        assert ax.get_shared_x_axes().joined(ax, axes[0])
+        assert ax.xaxis._major_tick_kw.get("gridOn", True)  # grid on
+    assert _legend_texts(fig) == ["pid", "push"]
+    assert fig._suptitle.get_text() == "demo"
+
+
+def test_tracking_errors_data_equals_wrapped_error(results):
+    fig = plotting.plot_tracking_errors(results)
+    for i, (name, res) in enumerate(results.items()):
+        e = res.eta[0] - res.eta_ref[0]
+        for j in range(2):
+            line = fig.axes[j].get_lines()[i]
+            np.testing.assert_array_equal(line.get_xdata(), res.t)
+            np.testing.assert_array_equal(line.get_ydata(), e[:, j])
+        np.testing.assert_array_equal(fig.axes[2].get_lines()[i].get_ydata(), np.degrees(wrap_angle(e[:, 2])))
+
+
+def test_heading_error_is_wrapped(results):
+    res = results["pid"]
+    turned = dataclasses.replace(res, eta=res.eta + np.array([0.0, 0.0, 2.0 * np.pi]))
+    y0 = plotting.plot_tracking_errors({"a": res}).axes[2].get_lines()[0].get_ydata()
+    y1 = plotting.plot_tracking_errors({"a": turned}).axes[2].get_lines()[0].get_ydata()
+    np.testing.assert_allclose(y1, y0, atol=1e-9)
+    assert np.all(np.abs(y1) < 180.0)
+
+
+def test_tracking_errors_of_other_vessel():
+    vessel = VesselParams(**vessel_preset("xia2013")).broadcast(2)
+    plant = Plant(vessel, ActuatorParams(LIMIT, 0.0, 0.0), EnvironmentParams()).broadcast(2)
+    ref = ReferenceParams(setpoint=[1.0, 0.0, 0.0], natural_frequency=0.1)
+    res = simulate(plant, PID(), ref, SimulationSettings(2.0, 0.05),
+                   initial_eta=np.array([[0.0, 0.0, 0.0], [5.0, 3.0, 0.0]]), initial_nu=np.zeros(3))
+    fig = plotting.plot_tracking_errors({"pid": res}, vessel=1)
+    for j in range(2):
+        y = fig.axes[j].get_lines()[0].get_ydata()
+        np.testing.assert_array_equal(y, res.eta[1, :, j] - res.eta_ref[1, :, j])
+    # the two vessels start on opposite sides of the set-point in x: their errors differ
+    x0 = plotting.plot_tracking_errors({"pid": res}, vessel=0).axes[0].get_lines()[0].get_ydata()
+    assert not np.allclose(x0, fig.axes[0].get_lines()[0].get_ydata())
+
+
+def test_no_overlap_between_legend_title_and_axes(results):
+    fig = plotting.plot_tracking_errors(results, title="a rather long title for the figure")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    boxes = [ax.get_tightbbox(renderer) for ax in fig.axes]
+    legend = fig.legends[0].get_window_extent(renderer)
+    title = fig._suptitle.get_window_extent(renderer)
+    fig_box = fig.bbox
+    for box in boxes + [legend, title]:
+        assert fig_box.x0 - 1 <= box.x0 and box.x1 <= fig_box.x1 + 1
+        assert fig_box.y0 - 1 <= box.y0 and box.y1 <= fig_box.y1 + 1
+    for box in boxes:
+        assert not box.overlaps(legend) and not box.overlaps(title)
+    for a, b in zip(boxes, boxes[1:]):
+        assert not a.overlaps(b)
+    assert not legend.overlaps(title)
+
+
+# --------------------------------------------------------------------------- forces
+
+
+@pytest.mark.parametrize("commanded,limits", [(False, True), (True, True), (False, False)])
+def test_forces_line_counts(results, commanded, limits):
+    fig = plotting.plot_forces(results, commanded=commanded, show_limits=limits)
+    assert len(fig.axes) == 3
+    n = len(results)
+    expected = n * (2 if commanded else 1) + (2 if limits else 0)
+    for ax in fig.axes:
+        assert len(_lines(ax)) == expected
+    labels = _legend_texts(fig)
+    assert labels[:2] == ["pid", "push"]
+    assert ("commanded" in labels) == commanded and ("actuator limit" in labels) == limits
+
+
+def test_forces_labels_data_and_limits(results):
+    fig = plotting.plot_forces(results, commanded=True)
+    assert [ax.get_ylabel() for ax in fig.axes] == [r"$\tau_x$ [N]", r"$\tau_y$ [N]", r"$\tau_\psi$ [N m]"]
+    assert fig.axes[-1].get_xlabel() == "t [s]"
+    for j, ax in enumerate(fig.axes):
+        solid = [ln for ln in ax.get_lines() if ln.get_linestyle() == "-"]
+        dashed = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+        dotted = [ln for ln in ax.get_lines() if ln.get_linestyle() == ":"]
+        assert len(solid) == 2 and len(dashed) == 2 and len(dotted) == 2
+        for ln, res in zip(solid, results.values()):
+            np.testing.assert_array_equal(ln.get_ydata(), res.tau[0, :, j])
+        for ln, res in zip(dashed, results.values()):
+            np.testing.assert_array_equal(ln.get_ydata(), res.tau_cmd[0, :, j])
+        assert sorted(float(ln.get_ydata()[0]) for ln in dotted) == [-LIMIT[j], LIMIT[j]]
+    # the open-loop push is clipped by the actuator: delivered differs from commanded somewhere
+    assert not np.array_equal(results["push"].tau, results["push"].tau_cmd)
+
+
+# --------------------------------------------------------------------------- track
+
+
+def test_track_axes_orientation_and_data(results):
+    fig = plotting.plot_track(results)
+    assert len(fig.axes) == 1
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "y (east) [m]" and ax.get_ylabel() == "x (north) [m]"
+    assert ax.get_aspect() == 1.0
+    lines = ax.get_lines()
+    # 2 tracks, 1 shared reference (the runs differ in length but share it), start, set-point
+    assert len(lines) == 5
+    for ln, res in zip(lines[:2], results.values()):
+        np.testing.assert_array_equal(ln.get_xdata(), res.eta[0, :, 1])  # east horizontal
+        np.testing.assert_array_equal(ln.get_ydata(), res.eta[0, :, 0])  # north vertical
+    ref = lines[2]
+    assert ref.get_linestyle() == "--"
+    np.testing.assert_array_equal(ref.get_xdata(), results["pid"].eta_ref[0, :, 1])
+    sp = lines[4]
+    assert sp.get_marker() == "x"
+    assert (sp.get_xdata()[0], sp.get_ydata()[0]) == (1.0, 2.0)
+    assert _legend_texts(fig) == ["pid", "push", "reference", "start", "set-point"]
+
+
+def test_track_draws_one_reference_per_controller_when_they_differ(results):
+    other = dataclasses.replace(results["push"], eta_ref=results["push"].eta_ref + 1.0)
+    fig = plotting.plot_track({"pid": results["pid"], "other": other})
+    dashed = [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == "--"]
+    assert len(dashed) == 2
+
+
+# --------------------------------------------------------------------------- diagnostics
+
+
+def test_diagnostics_panels_labels_and_data(diag_result):
+    fig = plotting.plot_diagnostics(diag_result)
+    axes = fig.axes
+    assert len(axes) == 3 + 1 + 1  # one panel per component of fhat; theta_norm; 5 weights in one panel
+    labels = [ax.get_ylabel() for ax in axes]
+    assert labels == ["fhat_x [N]", "fhat_y [N]", "fhat_psi [N m]", "theta_norm [-]", "weights"]
+    for j in range(3):
+        (ln,) = axes[j].get_lines()
+        np.testing.assert_array_equal(ln.get_ydata(), diag_result.diagnostics["fhat"][0, :, j])
+        np.testing.assert_array_equal(ln.get_xdata(), diag_result.t)
+    np.testing.assert_array_equal(axes[3].get_lines()[0].get_ydata(), diag_result.diagnostics["theta_norm"][0, :, 0])
+    assert len(axes[4].get_lines()) == 5
+    assert [t.get_text() for t in axes[4].get_legend().get_texts()] == [f"w{i}" for i in range(5)]
+    assert axes[-1].get_xlabel() == "t [s]"
+    assert "adaptive" in fig._suptitle.get_text()
+
+
+def test_diagnostic_units_of_the_paper_controller(diag_result):
+    cols = {
+        "dhat_plus": ["dhat_plus_x", "dhat_plus_y", "dhat_plus_psi"],
+        "zeta": ["zeta_x", "zeta_y", "zeta_psi"],
+    }
+    n, s = 1, diag_result.t.shape[0]
+    res = dataclasses.replace(diag_result, diagnostic_columns=cols,
+                              diagnostics={k: np.ones((n, s, 3)) for k in cols})
+    fig = plotting.plot_diagnostics(res)
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "dhat_plus_x [N]", "dhat_plus_y [N]", "dhat_plus_psi [N m]",
+        "zeta_x [m/s]", "zeta_y [m/s]", "zeta_psi [rad/s]"]
+
+
+def test_diagnostics_without_any_is_an_error(results):
+    with pytest.raises(ValueError, match="no diagnostics"):
+        plotting.plot_diagnostics(results["pid"])
+
+
+# --------------------------------------------------------------------------- saving
+
+
+def test_save_figure_png_and_svg(tmp_path, results):
+    fig = plotting.plot_tracking_errors(results)
+    paths = plotting.save_figure(fig, tmp_path / "errors", formats=("png", "svg"))
+    assert paths == [tmp_path / "errors.png", tmp_path / "errors.svg"]
+    png = paths[0].read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    # IHDR: width and height at 150 dpi of a 7 in wide figure
+    width, height = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+    assert width == 7 * 150 and height > width * 0.8
+    svg = paths[1].read_text()
+    assert svg.startswith("<?xml") and "<svg" in svg and svg.rstrip().endswith("</svg>")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["errors.png", "errors.svg"]  # no temp files left
+
+
+def test_save_figure_svg_is_deterministic(tmp_path, results):
+    a = plotting.save_figure(plotting.plot_track(results), tmp_path / "a", formats=("svg",))[0].read_bytes()
+    b = plotting.save_figure(plotting.plot_track(results), tmp_path / "b", formats=("svg",))[0].read_bytes()
+    assert a == b
+
+
+def test_save_figure_bad_format_leaves_nothing(tmp_path, results):
+    with pytest.raises(ValueError):
+        plotting.save_figure(plotting.plot_track(results), tmp_path / "x", formats=("nosuchformat",))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_awkward_controller_names_render(tmp_path, results):
+    odd = {"_hidden": results["pid"], "a$b": results["push"], "\u03c8-ctl": results["pid"]}
+    fig = plotting.plot_tracking_errors(odd)
+    assert [t.strip() for t in _legend_texts(fig)] == ["_hidden", r"a\$b", "\u03c8-ctl"]
+    (path,) = plotting.save_figure(fig, tmp_path / "odd")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_save_standard_figures(tmp_path, results, diag_result):
+    both = dict(results, **{"adaptive (x)": diag_result})
+    paths = plotting.save_standard_figures(tmp_path, both, formats=("png",))
+    names = [Path(p).name for p in paths]
+    assert names == ["tracking_errors.png", "forces.png", "track.png", "diagnostics_adaptive_x.png"]
+    for p in paths:
+        assert Path(p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plot_without_time_series_is_an_error(results):
+    empty = dataclasses.replace(results["pid"], eta=None)
+    for fn in (plotting.plot_tracking_errors, plotting.plot_forces, plotting.plot_track):
+        with pytest.raises(ValueError, match="no time series"):
+            fn({"pid": empty})
