@@ -54,6 +54,8 @@ class ActuatorParams:
     def broadcast(self, n: int) -> "ActuatorParams":
         if self.batch_size == n:
             return self
+        if self.batch_size != 1:
+            raise ValueError(f"cannot broadcast a batch of {self.batch_size} actuators to {n}")
         return ActuatorParams(np.repeat(self.limit, n, 0), np.repeat(self.deadzone_plus, n, 0),
                               np.repeat(self.deadzone_minus, n, 0), self.deadzone_enabled)
 

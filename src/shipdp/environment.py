@@ -66,6 +66,8 @@ class EnvironmentParams:
     def broadcast(self, n: int) -> "EnvironmentParams":
         if self.batch_size == n:
             return self
+        if self.batch_size != 1:
+            raise ValueError(f"cannot broadcast a batch of {self.batch_size} environments to {n}")
         return EnvironmentParams(**{f: np.repeat(getattr(self, f), n, 0) for f in self._FIELDS})
 
     def take(self, index) -> "EnvironmentParams":

@@ -44,7 +44,8 @@ class Plant:
 
     @property
     def batch_size(self) -> int:
-        return self.vessel.batch_size
+        # any of the three may be shared (batch 1) while the others are batched
+        return max(self.vessel.batch_size, self.actuator.batch_size, self.environment.batch_size)
 
     def broadcast(self, n: int) -> "Plant":
         return Plant(self.vessel.broadcast(n), self.actuator.broadcast(n), self.environment.broadcast(n))
@@ -194,7 +195,7 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
     kmax = settings.steps
     h = dt / settings.substeps
     vessel, act, env = plant.vessel, plant.actuator, plant.environment
-    if act.batch_size != n or env.batch_size != n:
+    if vessel.batch_size != n or act.batch_size != n or env.batch_size != n:
         plant = plant.broadcast(n)
         vessel, act, env = plant.vessel, plant.actuator, plant.environment
     nominal = (nominal or vessel).broadcast(n)
