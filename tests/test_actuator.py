@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
@@ -130,3 +131,8 @@ def test_actuator_params_broadcast_and_take():
     assert not one.has_deadzone
     np.testing.assert_array_equal(one.broadcast(3).limit, np.tile([1.0, 2.0, 3.0], (3, 1)))
     assert not act.limit.flags.writeable
+
+
+def test_actuator_broadcast_rejects_incompatible_batch():
+    with pytest.raises(ValueError, match="broadcast"):
+        ActuatorParams(np.ones((2, 3)), 0.0, 0.0).broadcast(3)

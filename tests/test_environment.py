@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -106,3 +107,8 @@ def test_environment_broadcast_take():
     np.testing.assert_array_equal(env.take([1]).amplitude, [[2.0, 2.0, 2.0]])
     np.testing.assert_array_equal(env.constant, [[1.0, 2.0, 3.0]] * 2)
     assert EnvironmentParams(constant=1.0).broadcast(3).batch_size == 3
+
+
+def test_environment_broadcast_rejects_incompatible_batch():
+    with pytest.raises(ValueError, match="broadcast"):
+        EnvironmentParams(constant=np.ones((2, 3))).broadcast(3)
