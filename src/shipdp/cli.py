@@ -133,6 +133,8 @@ def simulate(
     except io.OutputDirError as err:
         _fail(str(err))
     _warn(warnings)
+    # Marked unfinished until the last file is in place, so a killed run is never taken for a result.
+    io.write_incomplete_marker(outdir, "run in progress or interrupted")
     with _progress() as prog:
         tasks = {n: prog.add_task(f"simulate {n}", total=rt.settings.steps) for n in rt.controllers}
         run = run_scenario(rt, progress=lambda n, k, K: prog.update(tasks[n], completed=k))
@@ -155,6 +157,7 @@ def simulate(
         reasons = "; ".join(str(e) for e in run.failures.values())
         io.write_incomplete_marker(outdir, reasons)
         _fail(f"{reasons}; data up to the fault written to {outdir} and marked incomplete", EXIT_DIVERGED)
+    io.clear_incomplete_marker(outdir)
     out_console.print(f"wrote {outdir}", markup=False)
 
 

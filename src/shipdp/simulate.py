@@ -17,6 +17,7 @@ from typing import Callable, Literal
 
 import numpy as np
 
+from . import _accel
 from .actuator import ActuatorParams, actuator_output
 from .controllers.base import ControllerContext, Measurement, Reference
 from .environment import EnvironmentParams, deterministic_bias, gauss_markov_initial, gauss_markov_step
@@ -295,8 +296,11 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
                 break
             acc.force(tau, cmd)
 
-            for j in range(settings.substeps):
-                x = rk4_step(vessel, x, tau, bias_fn, t + j * h, h)
+            if _accel.enabled():
+                x = _accel.rk4_period(vessel, env, x, tau, b_gm, t, h, settings.substeps)
+            else:
+                for j in range(settings.substeps):
+                    x = rk4_step(vessel, x, tau, bias_fn, t + j * h, h)
             if gm:
                 if gm_pos == _GM_BLOCK:
                     gm_buf = np.stack([g.standard_normal((_GM_BLOCK, 3)) for g in rngs], axis=1)

@@ -401,15 +401,11 @@ def plot_distributions(ds, title: str):
 def write_outputs(outdir: Path, data: dict, controllers: list[str], attrs: dict, title: str, runs: int,
                   seed: int) -> list[dict]:
     """Write runs.nc, runs.mat, summary.csv, summary.md and the box plots (all atomically)."""
-    from ..io import atomic_write_text, write_mat
+    from ..io import atomic_path, atomic_write_text, write_mat
     from ..plotting import save_figure
     ds = to_dataset(data, controllers, attrs)
-    tmp = outdir / ".runs.nc.tmp"
-    try:
+    with atomic_path(outdir / "runs.nc") as tmp:
         ds.to_netcdf(tmp, engine="h5netcdf")
-        os.replace(tmp, outdir / "runs.nc")
-    finally:
-        tmp.unlink(missing_ok=True)
     mat = {k: v for k, v in data.items() if v.dtype.kind != "U"}
     mat["controllers"] = np.array(controllers, dtype=object)
     mat["status"] = np.where(data["diverged"], "diverged", "ok").astype(object)
