@@ -13,7 +13,7 @@ import numpy as np
 
 from . import __version__
 from .scenario import ScenarioRuntime, scenario_dict
-from .simulate import SimulationDiverged, SimulationResult, simulate
+from .simulate import Plant, SimulationDiverged, SimulationResult, simulate
 
 __all__ = ["ScenarioRun", "run_scenario", "metrics_document", "scenario_rngs"]
 
@@ -45,6 +45,13 @@ def scenario_rngs(seed: int, n: int, offset: int = 0) -> list[np.random.Generato
             for i in range(n)]
 
 
+def plant_for(plant: Plant, entry) -> Plant:
+    """The plant one ``[[controller]]`` entry runs on (its ``plant_deadzone`` switch applied)."""
+    if entry.plant_deadzone:
+        return plant
+    return Plant(plant.vessel, plant.actuator.without_deadzone(), plant.environment)
+
+
 def run_scenario(runtime: ScenarioRuntime, *, record_every: int | None = 1,
                  progress: Callable[[str, int, int], None] | None = None) -> ScenarioRun:
     """Simulate every controller of ``runtime`` on its plant (one vessel).
@@ -54,10 +61,10 @@ def run_scenario(runtime: ScenarioRuntime, *, record_every: int | None = 1,
     """
     out = ScenarioRun({})
     gm = runtime.plant.environment.has_gauss_markov
-    for name, ctrl in runtime.controllers.items():
+    for entry, (name, ctrl) in zip(runtime.scenario.controller, runtime.controllers.items()):
         cb = (lambda k, K, _n=name: progress(_n, k, K)) if progress else None
         try:
-            res = simulate(runtime.plant, ctrl, runtime.reference, runtime.settings,
+            res = simulate(plant_for(runtime.plant, entry), ctrl, runtime.reference, runtime.settings,
                            initial_eta=runtime.initial_eta, initial_nu=runtime.initial_nu, name=name,
                            record_every=record_every, rngs=scenario_rngs(runtime.seed, 1) if gm else None,
                            progress=cb)

@@ -232,6 +232,9 @@ class ControllerEntry(BaseModel):
 
     name: Annotated[str, Field(min_length=1, max_length=100)]
     type: str
+    #: Run this controller on the plant with its actuator dead-zone switched off
+    #: (the paper's "PID without dead-zone" runs of Figs. 6-7). Default: as the scenario says.
+    plant_deadzone: bool = True
 
     @field_validator("name")
     @classmethod

@@ -33,6 +33,7 @@ from typing import Callable
 import numpy as np
 
 from ..metrics import METRIC_NAMES
+from ..run import plant_for
 from ..scenario import Scenario, build_runtime, parse_scenario, scenario_dict
 from ..simulate import Plant, simulate
 from ..vessel import VesselParams
@@ -165,8 +166,8 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     out["diverged_time"] = np.full((n, len(names)), np.nan)
     out["diverged_quantity"] = np.full((n, len(names)), "", dtype="<U32")
     gm = plant.environment.has_gauss_markov
-    for ci, name in enumerate(names):
-        res = simulate(plant, rt.controllers[name], rt.reference, rt.settings,
+    for ci, (entry, name) in enumerate(zip(sc.controller, names)):
+        res = simulate(plant_for(plant, entry), rt.controllers[name], rt.reference, rt.settings,
                        initial_eta=rt.initial_eta, initial_nu=rt.initial_nu, nominal=rt.nominal, name=name,
                        record_every=spec.save_every, on_divergence="mask",
                        rngs=_gm_rngs(spec.seed, runs) if gm else None)
