@@ -252,21 +252,23 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
             diag = diag_fn(cstate) if diag_fn is not None else {}
 
             # Divergence check: state, command and controller diagnostics.
+            # Vectorised over vessels; names are only built for new faults.
             fault = _state_fault(x)
-            qty = [(_QUANTITIES[i] if i >= 0 else "") for i in fault]
             bad_cmd = ~np.isfinite(cmd).all(axis=1)
-            for vi in np.flatnonzero(bad_cmd & (fault < 0)):
-                qty[vi] = "command"
-            for dname, dval in diag.items():
-                bad_d = ~np.isfinite(dval.reshape(n, -1)).all(axis=1)
-                for vi in np.flatnonzero(bad_d & (fault < 0) & ~bad_cmd):
-                    if not qty[vi]:
-                        qty[vi] = dname
-            new_bad = np.array([bool(q) for q in qty]) & ~diverged
+            bad_diag = {dname: ~np.isfinite(dval.reshape(n, -1)).all(axis=1) for dname, dval in diag.items()}
+            bad = (fault >= 0) | bad_cmd
+            for bd in bad_diag.values():
+                bad |= bd
+            new_bad = bad & ~diverged
             if new_bad.any():
                 for vi in np.flatnonzero(new_bad):
                     div_time[vi] = t
-                    div_qty[vi] = qty[vi]
+                    if fault[vi] >= 0:
+                        div_qty[vi] = _QUANTITIES[fault[vi]]
+                    elif bad_cmd[vi]:
+                        div_qty[vi] = "command"
+                    else:
+                        div_qty[vi] = next(dn for dn, bd in bad_diag.items() if bd[vi])
                 diverged |= new_bad
                 if on_divergence == "raise":
                     last_k = k
