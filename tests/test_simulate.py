@@ -427,3 +427,33 @@ def test_shared_components_broadcast_over_the_batch(cybership2_vessel):
     bad = Plant(cybership2_vessel.broadcast(2), ActuatorParams(limits, 0.0, 0.0), EnvironmentParams())
     with pytest.raises(ValueError, match="broadcast"):
         simulate(bad, PID(), ref, settings, **kw)
+
+
+@dataclass(frozen=True)
+class BadDiagnostic:
+    """Open loop whose diagnostic ``gain`` goes NaN for vessel 2 from t = 0.5 s (command stays finite)."""
+
+    diagnostic_columns = {"gain": ["g"]}  # noqa: RUF012
+
+    def init(self, context, measurement, reference):
+        return (context.batch_size, 0.0)
+
+    def step(self, state, measurement, reference):
+        return np.zeros((state[0], 3)), (state[0], measurement.t)
+
+    def diagnostics(self, state):
+        g = np.ones((state[0], 1))
+        if state[1] >= 0.5 - 1e-9:
+            g[2] = np.nan
+        return {"gain": g}
+
+
+def test_divergence_in_a_diagnostic_is_named(hetero_batch):
+    plant, ref, eta0, nu0 = hetero_batch
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(plant, BadDiagnostic(), ref, SimulationSettings(2.0, 0.05), initial_eta=eta0, initial_nu=nu0)
+    assert info.value.vessel == 2 and info.value.quantity == "gain"
+    assert info.value.t == pytest.approx(0.5)
+    part = info.value.result
+    assert part.diagnostics["gain"].shape == (5, 10, 1)
+    assert part.diagnostic_columns == {"gain": ["g"]}
