@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from shipdp import _accel
 from shipdp.actuator import ActuatorParams
 from shipdp.controllers import PID, OpenLoop
 from shipdp.environment import EnvironmentParams
@@ -18,6 +19,16 @@ from shipdp.vessel import VesselParams
 PAPER_LIMIT = np.array([2e5, 1.5e5, 1.5e7])
 PAPER_BIAS = dict(amplitude=[2.5e4, 2.5e4, 2.5e5], frequency=0.1)
 PAPER_REF = ReferenceParams(setpoint=[2.0, 1.0, np.radians(5.0)], natural_frequency=0.05)
+
+
+@pytest.fixture(params=["numpy"] + (["numba"] if _accel.HAVE_NUMBA else []))
+def plant_path(request, monkeypatch):
+    """Run a test on the NumPy RK4 path and, when installed, on the numba kernel."""
+    if request.param == "numpy":
+        monkeypatch.setattr(_accel, "enabled", lambda: False)
+    else:
+        assert _accel.enabled()
+    return request.param
 
 
 def plant_ode(mass, lin, quad, tau, amp, freq, const=np.zeros(3), phase=np.zeros(3)):
@@ -83,7 +94,7 @@ def _compare_open_loop(vessel, act, env_kw, force, eta0, nu0, duration, period):
     return res, ref, errs
 
 
-def test_open_loop_matches_solve_ivp_paper_vessel(paper_vessel):
+def test_open_loop_matches_solve_ivp_paper_vessel(paper_vessel, plant_path):
     act = ActuatorParams(PAPER_LIMIT, 6e4, 5e4)
     # dead-zone active on every axis, saturation on surge; delivered force is constant
     force = (2.5e5, -9e4, 1.2e7)
@@ -98,7 +109,7 @@ def test_open_loop_matches_solve_ivp_paper_vessel(paper_vessel):
     assert pos < 1e-9 and psi < 1e-10 and vel < 1e-9
 
 
-def test_open_loop_matches_solve_ivp_cybership2(cybership2_vessel):
+def test_open_loop_matches_solve_ivp_cybership2(cybership2_vessel, plant_path):
     act = ActuatorParams([5.0, 5.0, 2.0], 0.2, 0.3)
     env_kw = dict(amplitude=[0.5, -0.3, 0.1], frequency=0.4)
     force = (3.0, -1.0, 0.8)
@@ -126,7 +137,7 @@ class SampledSine:
         return np.tile(np.asarray(self.amp) * np.sin(self.w * measurement.t), (state, 1)), state
 
 
-def test_zero_order_hold_matches_piecewise_solve_ivp(cybership2_vessel):
+def test_zero_order_hold_matches_piecewise_solve_ivp(cybership2_vessel, plant_path):
     v = cybership2_vessel
     period, k_max = 0.5, 24
     amp, w = (4.0, 2.0, 1.0), 0.7
@@ -150,7 +161,7 @@ def test_zero_order_hold_matches_piecewise_solve_ivp(cybership2_vessel):
     np.testing.assert_allclose(res.tau_cmd[0], np.asarray(amp) * np.sin(w * res.t[:, None]), atol=1e-15)
 
 
-def test_substeps_equal_finer_controller_period_for_constant_force(cybership2_vessel):
+def test_substeps_equal_finer_controller_period_for_constant_force(cybership2_vessel, plant_path):
     plant = Plant(cybership2_vessel, ActuatorParams([5.0, 5.0, 2.0], 0.0, 0.0),
                   EnvironmentParams(amplitude=[0.5, 0.2, 0.1], frequency=0.9))
     kw = dict(initial_eta=np.zeros(3), initial_nu=np.zeros(3))
@@ -203,7 +214,7 @@ def _assert_result_rows_close(batch, i, single, rtol=1e-12):
 
 @pytest.mark.parametrize("controller", [PID(bandwidth=(0.1, 0.1, 0.1)), OpenLoop((1.0, -0.5, 0.2))],
                          ids=["pid", "open-loop"])
-def test_batch_equals_single_runs(hetero_batch, controller):
+def test_batch_equals_single_runs(hetero_batch, controller, plant_path):
     plant, ref, eta0, nu0 = hetero_batch
     n = plant.batch_size
     settings = SimulationSettings(40.0, 0.05, 2)
@@ -319,7 +330,7 @@ def test_divergence_raises_with_time_and_vessel(hetero_batch, inner):
 
 
 @pytest.mark.parametrize("inner", [PID(), OpenLoop((0.5, 0.2, 0.1))], ids=["pid", "open-loop"])
-def test_divergence_mask_leaves_other_vessels_untouched(hetero_batch, inner):
+def test_divergence_mask_leaves_other_vessels_untouched(hetero_batch, inner, plant_path):
     plant, ref, eta0, nu0 = hetero_batch
     settings = SimulationSettings(10.0, 0.05)
     masked = simulate(plant, PoisonAfter(inner, 1, 1.0), ref, settings, initial_eta=eta0, initial_nu=nu0,
@@ -380,7 +391,7 @@ def _gm_plant(vessels, sigma):
     return Plant(vessels, ActuatorParams([3.0, 3.0, 1.0], 0.05, 0.05), env)
 
 
-def test_gauss_markov_runs_reproducible_and_batch_equals_singles(random_vessel_batch):
+def test_gauss_markov_runs_reproducible_and_batch_equals_singles(random_vessel_batch, plant_path):
     vessels = random_vessel_batch(3, seed=5)
     plant = _gm_plant(vessels, [0.3, 0.3, 0.1])
     ref = ReferenceParams(setpoint=[1.0, -1.0, 0.5], natural_frequency=0.2)
