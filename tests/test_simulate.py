@@ -468,3 +468,19 @@ def test_divergence_in_a_diagnostic_is_named(hetero_batch):
     part = info.value.result
     assert part.diagnostics["gain"].shape == (5, 10, 1)
     assert part.diagnostic_columns == {"gain": ["g"]}
+
+
+def test_recorded_reference_is_the_reference_model_at_sample_times(cybership2_vessel):
+    # With zeta = 1 and no velocity limit, eta_ref(t_k) is the analytic triple-pole
+    # step response from the initial pose: eta0 + (sp - eta0)(1 - e^-wt (1 + wt + (wt)^2 / 2)).
+    plant = Plant(cybership2_vessel, ActuatorParams([5.0, 5.0, 2.0], 0.0, 0.0), EnvironmentParams())
+    w = np.array([0.2, 0.3, 0.4])
+    sp, eta0 = np.array([1.0, -2.0, 0.5]), np.array([0.5, 0.5, -0.2])
+    ref = ReferenceParams(setpoint=sp, natural_frequency=w)
+    res = simulate(plant, PID(), ref, SimulationSettings(30.0, 0.1, 2), initial_eta=eta0, initial_nu=np.zeros(3))
+    wt = w * res.t[:, None]
+    s = 1.0 - np.exp(-wt) * (1.0 + wt + 0.5 * wt**2)
+    # RK4 on the reference at w dt <= 0.04: errors ~1e-8 (a 1 % timing slip gives ~1e-2)
+    np.testing.assert_allclose(res.eta_ref[0], eta0 + (sp - eta0) * s, atol=1e-6)
+    np.testing.assert_allclose(res.eta_ref_dot[0], (sp - eta0) * w * 0.5 * wt**2 * np.exp(-wt), atol=1e-6)
+    np.testing.assert_allclose(res.setpoint[0], sp)
