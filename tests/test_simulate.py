@@ -484,3 +484,34 @@ def test_recorded_reference_is_the_reference_model_at_sample_times(cybership2_ve
     np.testing.assert_allclose(res.eta_ref[0], eta0 + (sp - eta0) * s, atol=1e-6)
     np.testing.assert_allclose(res.eta_ref_dot[0], (sp - eta0) * w * 0.5 * wt**2 * np.exp(-wt), atol=1e-6)
     np.testing.assert_allclose(res.setpoint[0], sp)
+
+
+def test_gauss_markov_bias_in_simulate_follows_the_exact_update(cybership2_vessel):
+    # Rebuild the bias path independently: vessel i's generator yields one stream
+    # of standard normals, consumed three at a time; b_0 = sigma n_0 (stationary
+    # start), b_{k+1} = a b_k + sigma sqrt(1 - a^2) n_{k+1}, held over each period.
+    # Then integrate the plant with rk4_step (validated against solve_ivp above).
+    from shipdp.environment import deterministic_bias
+    from shipdp.simulate import rk4_step
+
+    n, dt, k_max = 2, 0.05, 400  # > 256 samples: crosses the block refill
+    sigma = np.array([[0.5, 0.3, 0.1], [0.2, 0.6, 0.05]])
+    tc = np.array([[5.0, 10.0, 2.0], [1.0, 3.0, 7.0]])
+    env = EnvironmentParams(gm_sigma=sigma, gm_time_constant=tc, amplitude=[0.1, 0.0, 0.02], frequency=0.4)
+    vessels = cybership2_vessel.broadcast(n)
+    plant = Plant(vessels, ActuatorParams([5.0, 5.0, 2.0], 0.0, 0.0), env)
+    force = (0.5, 0.2, 0.05)
+    res = simulate(plant, OpenLoop(force), PAPER_REF, SimulationSettings(k_max * dt, dt),
+                   initial_eta=np.zeros(3), initial_nu=np.zeros(3), rngs=[np.random.default_rng(s) for s in (7, 8)])
+    normals = np.stack([np.random.default_rng(s).standard_normal((k_max + 1, 3)) for s in (7, 8)], axis=1)
+    a = np.exp(-dt / tc)
+    b = sigma * normals[0]
+    x = np.zeros((n, 6))
+    tau = np.tile(force, (n, 1))
+    for k in range(k_max):
+        np.testing.assert_allclose(x, np.concatenate([res.eta[:, k], res.nu[:, k]], axis=1), rtol=1e-10, atol=1e-12)
+        bk = b
+        x = rk4_step(vessels, x, tau, lambda t, bk=bk: deterministic_bias(env, t) + bk, k * dt, dt)
+        b = a * b + sigma * np.sqrt(1 - a * a) * normals[k + 1]
+    np.testing.assert_allclose(x, res.final_state, rtol=1e-10, atol=1e-12)
+    assert np.abs(res.nu).max() > 0.01
