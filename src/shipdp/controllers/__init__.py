@@ -40,3 +40,10 @@ def register(name: str, options: type, build: Callable[[Any], Controller], descr
 
 register("pid", PIDOptions, PIDOptions.build, "DP PID on the earth-frame error with pole-placement gains")
 register("open-loop", OpenLoopOptions, OpenLoopOptions.build, "constant body-frame force through the actuator")
+
+from . import backstepping as _backstepping  # noqa: E402
+
+register("rbfnn-backstepping", _backstepping.RBFNNOptions, _backstepping.RBFNNOptions.build,
+         "Xia et al. (2013) adaptive RBF-NN backstepping with saturation auxiliary system and dead-zone compensator")
+register("backstepping", _backstepping.BacksteppingOptions, _backstepping.BacksteppingOptions.build,
+         "model-based backstepping oracle: the same steps with f computed exactly from the nominal model")
