@@ -82,21 +82,28 @@ def _jerk(params: ReferenceParams, target, p, v, a):
     return w**3 * (target - p) - k * w * w * v - k * w * a
 
 
-def reference_step(params: ReferenceParams, state: ReferenceState, dt: float) -> ReferenceState:
-    """Advance the reference model by ``dt`` (s) with one RK4 step.
+#: RK4 sub-step bound on |pole| h: well inside RK4's stability limit (|lambda h| < 2.78
+#: on the real axis) and accurate to ~1e-4 per step.
+_POLE_STEP = 0.5
+_MAX_SUBSTEPS = 1000
 
-    After the step the velocity is clipped to ``max_velocity``; where it is
-    clipped, an acceleration pushing further out is zeroed.
-    """
-    p, v, a, tg = state
+
+def _fastest_pole(params: ReferenceParams) -> np.ndarray:
+    """Largest pole magnitude of (s + w)(s^2 + 2 zeta w s + w^2) per axis (rad/s)."""
+    w, zt = params.natural_frequency, params.damping_ratio
+    over = np.where(zt > 1.0, zt + np.sqrt(np.maximum(zt * zt - 1.0, 0.0)), 1.0)
+    return w * over
+
+
+def _rk4(params: ReferenceParams, p, v, a, tg, h):
     k1 = (v, a, _jerk(params, tg, p, v, a))
-    p2, v2, a2 = p + 0.5 * dt * k1[0], v + 0.5 * dt * k1[1], a + 0.5 * dt * k1[2]
+    p2, v2, a2 = p + 0.5 * h * k1[0], v + 0.5 * h * k1[1], a + 0.5 * h * k1[2]
     k2 = (v2, a2, _jerk(params, tg, p2, v2, a2))
-    p3, v3, a3 = p + 0.5 * dt * k2[0], v + 0.5 * dt * k2[1], a + 0.5 * dt * k2[2]
+    p3, v3, a3 = p + 0.5 * h * k2[0], v + 0.5 * h * k2[1], a + 0.5 * h * k2[2]
     k3 = (v3, a3, _jerk(params, tg, p3, v3, a3))
-    p4, v4, a4 = p + dt * k3[0], v + dt * k3[1], a + dt * k3[2]
+    p4, v4, a4 = p + h * k3[0], v + h * k3[1], a + h * k3[2]
     k4 = (v4, a4, _jerk(params, tg, p4, v4, a4))
-    c = dt / 6.0
+    c = h / 6.0
     pn = p + c * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
     vn = v + c * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
     an = a + c * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
@@ -105,7 +112,42 @@ def reference_step(params: ReferenceParams, state: ReferenceState, dt: float) ->
     if np.any(clipped):
         vn = np.clip(vn, -vmax, vmax)
         an = np.where(clipped & (an * vn > 0), 0.0, an)
-    return ReferenceState(pn, vn, an, tg)
+    return pn, vn, an
+
+
+def reference_step(params: ReferenceParams, state: ReferenceState, dt: float) -> ReferenceState:
+    """Advance the reference model by ``dt`` (s) with RK4.
+
+    One RK4 step when every pole satisfies ``|pole| dt <= 0.5`` (the usual
+    case); otherwise that axis takes ``ceil(|pole| dt / 0.5)`` equal sub-steps,
+    since a single RK4 step is unstable beyond ``|pole| dt ~ 2.8``. Each axis
+    of each vessel is sub-stepped on its own, so results do not depend on the
+    rest of the batch. After each (sub-)step the velocity is clipped to
+    ``max_velocity``; where it is clipped, an acceleration pushing further
+    out is zeroed.
+
+    Raises
+    ------
+    ValueError
+        If an axis would need more than 1000 sub-steps (natural frequency far
+        too high for the controller period).
+    """
+    p, v, a, tg = state
+    nsub = np.maximum(np.ceil(_fastest_pole(params) * dt / _POLE_STEP), 1.0)
+    nmax = int(nsub.max()) if np.all(np.isfinite(nsub)) else _MAX_SUBSTEPS + 1
+    if nmax == 1:
+        pn, vn, an = _rk4(params, p, v, a, tg, dt)
+        return ReferenceState(pn, vn, an, tg)
+    if nmax > _MAX_SUBSTEPS:
+        w = float(np.max(params.natural_frequency))
+        raise ValueError(f"reference model: natural_frequency {w:.4g} rad/s is too high for a step of {dt:g} s "
+                         f"(needs |pole| * dt <= {_POLE_STEP * _MAX_SUBSTEPS:g})")
+    h = dt / nsub
+    for j in range(nmax):
+        pn, vn, an = _rk4(params, p, v, a, tg, h)
+        active = j < nsub
+        p, v, a = np.where(active, pn, p), np.where(active, vn, v), np.where(active, an, a)
+    return ReferenceState(p, v, a, tg)
 
 
 def reference_trajectory(params: ReferenceParams, eta0: np.ndarray, dt: float, steps: int) -> ReferenceState:
