@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy import signal
 
 from shipdp.reference import ReferenceParams, reference_init, reference_step, reference_trajectory
@@ -127,3 +128,42 @@ def test_heading_wrap_across_pi():
     params2 = ReferenceParams(setpoint=[[0, 0, np.radians(350.0)], [0, 0, np.radians(10.0)]], natural_frequency=0.1)
     s2 = reference_init(params2, np.array([[0.0, 0.0, 0.0], [0.0, 0.0, np.radians(-350.0)]]))
     np.testing.assert_allclose(np.degrees(s2.target[:, 2]), [-10.0, -350.0], atol=1e-9)
+
+
+def test_fast_reference_is_substepped_and_stays_accurate():
+    # w dt = 4: a single RK4 step would amplify the error by |R(-4)| > 1 every step
+    w, dt = 40.0, 0.1
+    params = ReferenceParams(setpoint=[1.0, -2.0, 0.5], natural_frequency=w)
+    traj = reference_trajectory(params, np.zeros((1, 3)), dt, 50)
+    t = np.arange(51) * dt
+    pos, vel, _ = _analytic_step(w, t)
+    np.testing.assert_allclose(traj.eta[0], pos[:, None] * [1.0, -2.0, 0.5], atol=1e-3)
+    np.testing.assert_allclose(traj.eta[0, -1], [1.0, -2.0, 0.5], atol=1e-12)
+
+
+def test_overdamped_stiff_reference_matches_scipy():
+    w, zeta, dt = 1.0, 5.0, 0.2  # fastest pole |w (zeta + sqrt(zeta^2 - 1))| = 9.9 rad/s
+    params = ReferenceParams(setpoint=[1.0, 0.0, 0.0], natural_frequency=w, damping_ratio=zeta)
+    traj = reference_trajectory(params, np.zeros((1, 3)), dt, 200)
+    t = np.arange(201) * dt
+    den = np.polymul([1.0, w], [1.0, 2 * zeta * w, w * w])
+    _, y = signal.step(signal.lti([w**3], den), T=t)
+    np.testing.assert_allclose(traj.eta[0, :, 0], y, atol=1e-5)
+
+
+def test_substepping_is_per_vessel():
+    # a fast reference in the batch must not change the slow vessel's numbers
+    slow = ReferenceParams(setpoint=[2.0, 1.0, 0.1], natural_frequency=0.05)
+    both = ReferenceParams(setpoint=[[2.0, 1.0, 0.1], [1.0, 1.0, 1.0]],
+                           natural_frequency=[[0.05, 0.05, 0.05], [30.0, 20.0, 60.0]])
+    a = reference_trajectory(slow, np.zeros((1, 3)), 0.1, 100)
+    b = reference_trajectory(both, np.zeros((2, 3)), 0.1, 100)
+    for f in ("eta", "eta_dot", "eta_ddot"):
+        np.testing.assert_array_equal(getattr(b, f)[0], getattr(a, f)[0])
+    np.testing.assert_allclose(b.eta[1, -1], [1.0, 1.0, 1.0], atol=1e-3)
+
+
+def test_absurd_natural_frequency_raises_clearly():
+    params = ReferenceParams(setpoint=[1.0, 0.0, 0.0], natural_frequency=[5e10, 0.05, 0.05])
+    with pytest.raises(ValueError, match="natural_frequency"):
+        reference_step(params, reference_init(params, np.zeros((1, 3))), 0.1)
