@@ -75,6 +75,7 @@ BAD = [
     (_set(("controller", 1, "force"), [1.0, 2.0]), "controller[1].force", "3"),
     (_set(("vessel",), [1, 2]), "vessel", "table"),
     (_set(("simulation", "duration"), 1e9), "simulation.duration", "controller periods"),
+    (_set(("reference", "natural_frequency"), [5e4, 0.05, 0.05]), "reference.natural_frequency", "too high"),
 ]
 
 

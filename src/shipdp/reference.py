@@ -86,13 +86,19 @@ def _jerk(params: ReferenceParams, target, p, v, a):
 #: on the real axis) and accurate to ~1e-4 per step.
 _POLE_STEP = 0.5
 _MAX_SUBSTEPS = 1000
+#: Largest ``|pole| * dt`` the reference model accepts for one controller period.
+MAX_POLE_STEP = _POLE_STEP * _MAX_SUBSTEPS
+
+
+def fastest_pole(natural_frequency, damping_ratio) -> np.ndarray:
+    """Largest pole magnitude of (s + w)(s^2 + 2 zeta w s + w^2) per axis (rad/s)."""
+    w, zt = np.asarray(natural_frequency, float), np.asarray(damping_ratio, float)
+    over = np.where(zt > 1.0, zt + np.sqrt(np.maximum(zt * zt - 1.0, 0.0)), 1.0)
+    return w * over
 
 
 def _fastest_pole(params: ReferenceParams) -> np.ndarray:
-    """Largest pole magnitude of (s + w)(s^2 + 2 zeta w s + w^2) per axis (rad/s)."""
-    w, zt = params.natural_frequency, params.damping_ratio
-    over = np.where(zt > 1.0, zt + np.sqrt(np.maximum(zt * zt - 1.0, 0.0)), 1.0)
-    return w * over
+    return fastest_pole(params.natural_frequency, params.damping_ratio)
 
 
 def _rk4(params: ReferenceParams, p, v, a, tg, h):
@@ -141,7 +147,7 @@ def reference_step(params: ReferenceParams, state: ReferenceState, dt: float) ->
     if nmax > _MAX_SUBSTEPS:
         w = float(np.max(params.natural_frequency))
         raise ValueError(f"reference model: natural_frequency {w:.4g} rad/s is too high for a step of {dt:g} s "
-                         f"(needs |pole| * dt <= {_POLE_STEP * _MAX_SUBSTEPS:g})")
+                         f"(needs |pole| * dt <= {MAX_POLE_STEP:g})")
     h = dt / nsub
     for j in range(nmax):
         pn, vn, an = _rk4(params, p, v, a, tg, h)

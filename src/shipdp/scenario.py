@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from .actuator import ActuatorParams
 from .controllers import CONTROLLER_TYPES
 from .environment import EnvironmentParams
-from .reference import ReferenceParams
+from .reference import MAX_POLE_STEP, ReferenceParams, fastest_pole
 from .simulate import Plant, SimulationSettings
 from .vessel import PRESETS, VesselParams, vessel_preset
 
@@ -276,6 +276,16 @@ class Scenario(BaseModel):
             if c.name in seen:
                 raise ValueError(f"controller[{i}].name: duplicate controller name {c.name!r}")
             seen.add(c.name)
+        return self
+
+    @model_validator(mode="after")
+    def _reference_resolvable(self):
+        # the reference model sub-steps fast poles, but only up to a bound
+        r, dt = self.reference, self.simulation.controller_period
+        pole = fastest_pole(r.natural_frequency, r.damping_ratio)
+        if np.any(pole * dt > MAX_POLE_STEP):
+            raise ValueError(f"reference.natural_frequency: too high for controller_period {dt:g} s "
+                             f"(fastest pole {float(np.max(pole)):.4g} rad/s; need pole * period <= {MAX_POLE_STEP:g})")
         return self
 
 
