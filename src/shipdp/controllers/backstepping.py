@@ -99,6 +99,7 @@ centres in ``[-centre_range, centre_range]`` fits every vessel.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
@@ -350,9 +351,9 @@ def _auxiliary_step(zeta, z2, du, g: BacksteppingGains, dt: float) -> np.ndarray
     """
     weight, k1 = g.aux_weight, g.k1
     zv = zeta / g.velocity_scale
-    outside = np.sqrt(np.sum(zv * zv, axis=1)) >= g.mu
-    energy = np.sum(weight * zeta * zeta, axis=1)
-    q = np.abs(np.sum(z2 * du, axis=1)) + np.sum(du * du / (2.0 * k1 * weight), axis=1)
+    outside = (zv * zv).sum(axis=1) >= g.mu * g.mu
+    energy = (weight * zeta * zeta).sum(axis=1)
+    q = np.abs((z2 * du).sum(axis=1)) + (du * du / (2.0 * k1 * weight)).sum(axis=1)
     gain = np.divide(q, energy, out=np.zeros_like(q), where=outside)
     return (zeta + dt * du / weight) / (1.0 + dt * (k1 + gain[:, None]))
 
@@ -381,7 +382,7 @@ class RBFNNBackstepping(Backstepping):
 
     diagnostic_columns = {**_DIAG_COLUMNS, "theta_norm": ["theta_norm"]}
 
-    @property
+    @cached_property
     def grid(self) -> GaussianGrid:
         return GaussianGrid(len(self.inputs), self.nodes_per_input, self.centre_range, self.rbf_width)
 

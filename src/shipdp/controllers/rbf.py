@@ -26,6 +26,7 @@ networks (3 in shipdp): inputs ``(N, A, D)``, basis ``(N, A, n^D)``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -70,14 +71,15 @@ class GaussianGrid:
         """Nodes per network, ``n^D``."""
         return self.nodes_per_input ** self.n_inputs
 
-    @property
+    @cached_property
     def centres_1d(self) -> np.ndarray:
-        """The ``n`` grid values of one input dimension, shape (n,)."""
-        if self.nodes_per_input == 1:
-            return np.zeros(1)
-        return np.linspace(-self.centre_range, self.centre_range, self.nodes_per_input)
+        """The ``n`` grid values of one input dimension, shape (n,) (read-only)."""
+        c = np.zeros(1) if self.nodes_per_input == 1 else np.linspace(-self.centre_range, self.centre_range,
+                                                                        self.nodes_per_input)
+        c.flags.writeable = False
+        return c
 
-    @property
+    @cached_property
     def basis_width(self) -> float:
         """Gaussian width ``b``."""
         if self.width is not None:
