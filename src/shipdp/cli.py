@@ -221,6 +221,57 @@ def montecarlo(
     out_console.print(f"wrote {outdir}", markup=False)
 
 
+@app.command()
+def reproduce(
+    paper: str = typer.Argument(..., help="which paper: xia2013"),
+    out: Path = typer.Option(..., "--out", help="output directory (must be new or empty unless --force)"),
+    force: bool = typer.Option(False, "--force", help="write into a non-empty output directory"),
+    duration: Optional[float] = typer.Option(None, "--duration", min=0.5, max=100_000.0,
+                                             help="shorten or lengthen both scenarios (s); default: 300 s as printed"),
+    draws: int = typer.Option(50, "--draws", min=0, max=100_000, help="perturbed plants for the robustness sample"),
+    seed: int = typer.Option(2013, "--seed", min=0, help="seed of the robustness sample"),
+    workers: int = typer.Option(0, "--workers", min=0, help="local worker processes (0: number of cores)"),
+):
+    """Reproduce a paper's case study: figures, REPORT.md with a verdict per claim, metrics.json."""
+    if paper != "xia2013":
+        _fail(f"paper: unknown paper {paper!r} (known: xia2013)")
+    from . import io
+    from .experiments import xia2013
+    from .experiments.xia2013_report import write_reproduction
+    from .experiments.montecarlo import default_workers
+
+    try:
+        outdir = io.prepare_output_dir(out, force=force)
+    except io.OutputDirError as err:
+        _fail(str(err))
+    io.write_incomplete_marker(outdir, "reproduction in progress or interrupted")
+    n_tasks = len(xia2013.SCENARIOS) * (6 + (len(xia2013.ROBUST_CONTROLLERS) if draws else 0))
+    with _progress() as prog:
+        task = prog.add_task("reproduce xia2013", total=n_tasks + 1)
+        rep = xia2013.run_reproduction(duration=duration, draws=draws, seed=seed,
+                                       workers=workers or default_workers(),
+                                       progress=lambda label: prog.update(task, advance=1, description=label))
+        prog.update(task, description="figures and report")
+        doc = write_reproduction(outdir, rep)
+        prog.update(task, advance=1)
+    digest = io.canonical_hash({k: s.model_dump(mode="json") for k, s in rep.scenarios.items()})
+    io.write_provenance(outdir, scenario_hash=digest, seed=seed, argv=sys.argv)
+    for k in xia2013.SCENARIOS:
+        out_console.print(metrics_table(doc["scenarios"][k]["controllers"], title=f"xia2013 {k}"))
+    t = Table(title="claims (as-published; feasible-reference)")
+    for head in ("claim", "as-published", "feasible-reference", "ratio x / y / psi (as-published)"):
+        t.add_column(head)
+    for c, v in doc["claims"].items():
+        r = v["ratio"] if c != "C4" else v["ratio"]["energy"]
+        t.add_row(f"{c} {v['claim']}", v["by_scenario"]["as-published"]["verdict"],
+                  v["by_scenario"]["feasible-reference"]["verdict"], " / ".join(_fmt(r[a], 3) for a in r))
+    out_console.print(t)
+    if not doc["complete"]:
+        _fail(f"a run diverged; see {outdir / 'REPORT.md'}", EXIT_DIVERGED)
+    io.clear_incomplete_marker(outdir)
+    out_console.print(f"wrote {outdir} (REPORT.md, metrics.json, figures)", markup=False)
+
+
 def _slug(name: str) -> str:
     s = "".join(c if c.isalnum() or c in "-_" else "-" for c in name)
     return s.strip("-") or "controller"
