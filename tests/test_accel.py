@@ -52,3 +52,42 @@ def test_simulate_same_with_and_without_numba(monkeypatch):
     b = simulate(plant, PID(), ref, st, **kw)
     np.testing.assert_allclose(a.eta, b.eta, rtol=1e-11, atol=1e-14)
     np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9, atol=1e-6)
+
+
+@pytest.mark.parametrize("n_inputs,nodes", [(3, 5), (1, 7), (2, 4), (4, 3)])
+def test_rbf_kernel_matches_numpy_network(n_inputs, nodes):
+    """Output, adaptive law (47) and weight norm of the fused kernel equal the readable NumPy network."""
+    from shipdp.controllers.rbf import GaussianGrid
+
+    rng = np.random.default_rng(n_inputs)
+    grid = GaussianGrid(n_inputs, nodes, 2.0, None)
+    n = 9
+    theta = rng.normal(size=(n, 3, grid.n_nodes)) * 1e4
+    x = rng.normal(size=(n, 3, n_inputs)) * 1.5
+    coef = rng.normal(size=(n, 3)) * 10.0
+    decay = np.exp(-rng.uniform(0, 1e-3, (n, 3)))
+    theta0 = theta.copy()
+    f, new, sq = _accel.rbf_output_adapt(theta, x, grid.centres_1d, grid.basis_width, coef, decay)
+    basis = grid.basis(x)
+    ref_new = decay[..., None] * (theta + (coef / decay)[..., None] * basis)
+    np.testing.assert_allclose(f, np.einsum("naj,naj->na", basis, theta), rtol=1e-12)
+    np.testing.assert_allclose(new, ref_new, rtol=1e-14, atol=1e-300)
+    np.testing.assert_allclose(sq, np.sum(ref_new**2, axis=-1), rtol=1e-13)
+    np.testing.assert_array_equal(theta, theta0)  # the state passed in is not modified
+
+
+def test_rbfnn_simulation_same_with_and_without_numba(monkeypatch):
+    from shipdp.controllers.backstepping import RBFNNBackstepping
+
+    v = VesselParams(**vessel_preset("xia2013"))
+    plant = Plant(v, ActuatorParams([2e5, 1.5e5, 1.5e7], [6e4] * 3, [5e4] * 3),
+                  EnvironmentParams(amplitude=[2.5e4, 2.5e4, 2.5e5], frequency=0.1))
+    ref = ReferenceParams([2.0, 1.0, np.radians(5)], [0.05] * 3)
+    st = SimulationSettings(60.0, 0.05, 1)
+    kw = dict(initial_eta=np.zeros(3), initial_nu=np.zeros(3))
+    a = simulate(plant, RBFNNBackstepping(), ref, st, **kw)
+    monkeypatch.setattr(_accel, "HAVE_NUMBA", False)
+    b = simulate(plant, RBFNNBackstepping(), ref, st, **kw)
+    np.testing.assert_allclose(a.eta, b.eta, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a.diagnostics["theta_norm"], b.diagnostics["theta_norm"], rtol=1e-9)
+    assert a.eta[0, -1, 0] > 1.0 and a.diagnostics["theta_norm"][0, -1, 0] > 0  # it moved, and learnt

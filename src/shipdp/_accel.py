@@ -1,8 +1,9 @@
 """Optional numba kernels for the hot paths (``pip install 'shipdp[numba]'``).
 
 Each kernel computes exactly the same equations as the readable NumPy code
-it replaces (``shipdp.simulate.rk4_step`` with ``vessel_derivative``), one
-vessel at a time in a compiled loop; the tests check that both agree to
+it replaces (``shipdp.simulate.rk4_step`` with ``vessel_derivative``, and
+the RBF network's output and adaptive law in
+``shipdp.controllers.backstepping``), one vessel at a time in a compiled loop; the tests check that both agree to
 round-off. Set the environment variable ``SHIPDP_NUMBA=0`` to force the
 NumPy path. Results do not depend on the batch size on either path, since
 every vessel is computed independently.
@@ -14,7 +15,7 @@ import os
 
 import numpy as np
 
-__all__ = ["HAVE_NUMBA", "enabled", "rk4_period"]
+__all__ = ["HAVE_NUMBA", "enabled", "rk4_period", "rbf_output_adapt"]
 
 try:  # pragma: no cover - depends on the environment
     if os.environ.get("SHIPDP_NUMBA", "1") == "0":
@@ -109,3 +110,74 @@ def rk4_period(vessel, env, x: np.ndarray, tau: np.ndarray, b_gm, t0: float, h: 
     return _rk4_period(vessel.mass, vessel.mass_inv, vessel.linear_damping, vessel.quadratic_damping,
                        np.ascontiguousarray(x), np.ascontiguousarray(tau, dtype=float), env.constant, env.amplitude,
                        env.frequency, env.phase, np.ascontiguousarray(bgm), float(t0), float(h), int(substeps))
+
+
+if HAVE_NUMBA:
+    @numba.njit(cache=True, fastmath=False)
+    def _rbf_output_adapt(theta, x, centres, scale, coef, decay):  # pragma: no cover - compiled
+        n, na, nn = theta.shape
+        nd = x.shape[2]
+        nc = centres.shape[0]
+        nr = nn // nc  # nodes of the first nd - 1 inputs
+        fhat = np.empty((n, na))
+        sq = np.empty((n, na))
+        out = np.empty_like(theta)
+        g = np.empty((nd, nc))
+        r = np.empty(nr)
+        acc = np.empty(nr)
+        accq = np.empty(nr)
+        for i in range(n):
+            for k in range(na):
+                for d in range(nd):
+                    for j in range(nc):
+                        t = x[i, k, d] - centres[j]
+                        g[d, j] = np.exp(t * t * scale)
+                # H(X) (40) = g_last[j] * r[q], node j * nr + q: r is the outer product of the
+                # first nd - 1 inputs (first input fastest), built in place from block nc-1 down
+                r[0] = 1.0
+                size = 1
+                for d in range(nd - 1):
+                    for j in range(nc - 1, -1, -1):
+                        gj = g[d, j]
+                        for q in range(size):
+                            r[j * size + q] = gj * r[q]
+                    size *= nc
+                if nd == 1:
+                    r[0] = 1.0
+                a = decay[i, k]
+                ca = coef[i, k] / a
+                for q in range(nr):
+                    acc[q] = 0.0
+                    accq[q] = 0.0
+                for j in range(nc):
+                    gj = g[nd - 1, j]
+                    base = j * nr
+                    for q in range(nr):
+                        hm = gj * r[q]
+                        th = theta[i, k, base + q]
+                        o = a * (th + ca * hm)  # (47)
+                        out[i, k, base + q] = o
+                        acc[q] += hm * th  # f_hat = H^T theta with the old weights
+                        accq[q] += o * o
+                f = 0.0
+                fq = 0.0
+                for q in range(nr):
+                    f += acc[q]
+                    fq += accq[q]
+                fhat[i, k] = f
+                sq[i, k] = fq
+        return fhat, out, sq
+
+
+def rbf_output_adapt(theta: np.ndarray, x: np.ndarray, centres_1d: np.ndarray, basis_width: float,
+                     coef: np.ndarray, decay: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Network output ``H^T theta``, the next weights ``decay (theta + coef / decay H)`` and their
+    squared norm per network, in one pass.
+
+    Same result as :meth:`shipdp.controllers.rbf.GaussianGrid.basis`, ``output``
+    and the adaptive law (47) of ``RBFNNBackstepping``; ``theta`` (N, A, n^D)
+    is not modified. ``x`` (N, A, D) are normalised inputs, ``coef`` and
+    ``decay`` (N, A) the law's ``dt r z2`` and ``exp(-2 kappa dt)``.
+    """
+    return _rbf_output_adapt(np.ascontiguousarray(theta), np.ascontiguousarray(x), np.ascontiguousarray(centres_1d),
+                             -0.5 / float(basis_width) ** 2, np.ascontiguousarray(coef), np.ascontiguousarray(decay))

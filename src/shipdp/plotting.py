@@ -228,7 +228,7 @@ def plot_track(results: Mapping[str, Any], title: str | None = None, vessel: int
         ax.set_ylabel("x (north) [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.margins(0.08)
-        fig.legend(loc="outside right upper", frameon=False)
+        fig.legend(loc="outside lower center", ncols=3, frameon=False)
     return fig
 
 

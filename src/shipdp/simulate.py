@@ -22,7 +22,7 @@ from .actuator import ActuatorParams, actuator_output
 from .controllers.base import ControllerContext, Measurement, Reference
 from .environment import EnvironmentParams, deterministic_bias, gauss_markov_initial, gauss_markov_step
 from .metrics import Metrics, MetricsAccumulator
-from .reference import ReferenceParams, reference_init, reference_step
+from .reference import ReferenceParams, ReferenceState, reference_init, reference_step
 from .vessel import VesselParams, vessel_derivative
 
 __all__ = ["Plant", "SimulationSettings", "SimulationResult", "SimulationDiverged", "simulate",
@@ -204,8 +204,17 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
     x = np.zeros((n, 6))
     x[:, :3] = np.broadcast_to(initial_eta, (n, 3))
     x[:, 3:] = np.broadcast_to(initial_nu, (n, 3))
-    ref_state = reference_init(_broadcast_reference(reference, n), x[:, :3])
-    ref_params = _broadcast_reference(reference, n)
+    # One reference for the whole batch when every vessel shares it (the Monte Carlo
+    # case): computed once and broadcast, since the model is the same for every row.
+    shared_ref = reference.batch_size == 1 and bool(np.all(x[:, :3] == x[:1, :3]))
+    nr = 1 if shared_ref else n
+    ref_params = _broadcast_reference(reference, nr)
+    ref_state = reference_init(ref_params, x[:nr, :3])
+
+    def _full(ref_state):
+        if not shared_ref:
+            return ref_state
+        return ReferenceState(*(np.broadcast_to(v, (n, 3)) for v in ref_state))
 
     gm = env.has_gauss_markov
     if gm:
@@ -222,7 +231,8 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
 
     ctx = ControllerContext(nominal=nominal, limit=act.limit, dt=dt)
     meas = Measurement(0.0, x[:, :3].copy(), x[:, 3:].copy())
-    ref = Reference(ref_state.eta, ref_state.eta_dot, ref_state.eta_ddot, ref_state.target)
+    ref_n = _full(ref_state)
+    ref = Reference(ref_n.eta, ref_n.eta_dot, ref_n.eta_ddot, ref_n.target)
     cstate = controller.init(ctx, meas, ref)
     diag_fn = getattr(controller, "diagnostics", None)
     diag_cols = dict(getattr(controller, "diagnostic_columns", {}) or {})
@@ -246,7 +256,8 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
         for k in range(kmax + 1):
             t = k * dt
             meas = Measurement(t, x[:, :3].copy(), x[:, 3:].copy())
-            ref = Reference(ref_state.eta, ref_state.eta_dot, ref_state.eta_ddot, ref_state.target)
+            ref_n = _full(ref_state)
+            ref = Reference(ref_n.eta, ref_n.eta_dot, ref_n.eta_ddot, ref_n.target)
             cmd, cstate = controller.step(cstate, meas, ref)
             cmd = np.asarray(cmd, dtype=float)
             diag = diag_fn(cstate) if diag_fn is not None else {}
@@ -279,12 +290,12 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
                 cmd = np.where(diverged[:, None], 0.0, cmd)
 
             tau = actuator_output(act, cmd)
-            acc.track(x[:, :3], ref_state.eta)
+            acc.track(x[:, :3], ref_n.eta)
             if recording and ri < s and rec_idx[ri] == k:
                 rec["eta"][:, ri] = x[:, :3]
                 rec["nu"][:, ri] = x[:, 3:]
-                rec["eta_ref"][:, ri] = ref_state.eta
-                rec["eta_ref_dot"][:, ri] = ref_state.eta_dot
+                rec["eta_ref"][:, ri] = ref_n.eta
+                rec["eta_ref_dot"][:, ri] = ref_n.eta_dot
                 rec["tau"][:, ri] = tau
                 rec["tau_cmd"][:, ri] = cmd
                 if diag:
@@ -313,7 +324,7 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
             if progress is not None and (k % report_every == 0):
                 progress(k, kmax)
 
-    metrics = acc.result(ref_state.target)
+    metrics = acc.result(_full(ref_state).target)
     if diverged.any():
         metrics = _mask_metrics(metrics, diverged)
     if progress is not None:
@@ -331,7 +342,7 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
     result = SimulationResult(
         controller_name=name, t=t_rec, **ts, diagnostics=dg, diagnostic_columns=diag_cols,
         metrics=metrics, diverged=diverged, diverged_time=div_time, diverged_quantity=div_qty,
-        setpoint=ref_state.target, limit=np.array(act.limit), controller_period=dt,
+        setpoint=np.array(_full(ref_state).target), limit=np.array(act.limit), controller_period=dt,
         record_every=record_every, complete=not stopped, final_state=x,
     )
     if stopped:

@@ -68,8 +68,8 @@ class _WrongSignOracle(Backstepping):
     """The oracle with the sign of f flipped: a controller for which V2 must not decrease."""
 
     def _estimate(self, state, sig):
-        f, basis = super()._estimate(state, sig)
-        return -f, basis
+        f, theta, theta_sq = super()._estimate(state, sig)
+        return -f, theta, theta_sq
 
 
 @pytest.mark.parametrize("seed", [0, 1])

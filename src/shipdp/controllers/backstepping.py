@@ -105,6 +105,7 @@ from typing import Annotated, Literal, NamedTuple
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .. import _accel
 from ..vessel import VesselParams, earth_frame_matrices, wrap_angle
 from .base import ControllerContext, Measurement, Reference
 from .gains import BacksteppingGains, as_batch3, derive_gains, vessel_scales
@@ -134,7 +135,8 @@ class BacksteppingState(NamedTuple):
     estimates (N, N, N m); ``zeta`` (N, 3) auxiliary state (m/s, m/s, rad/s);
     ``fhat`` (N, 3) the ``f`` estimate used at the last step (N, N, N m);
     ``gains``; ``input_scale`` (N, 3, D) network input scales;
-    ``nominal`` (oracle only); ``dt`` (s).
+    ``nominal`` (oracle only); ``dt`` (s); ``theta_sq`` (N, 3) squared
+    norm of each axis network's weights (N^2, N^2, N^2 m^2; None for the oracle).
     """
 
     theta: np.ndarray
@@ -146,6 +148,7 @@ class BacksteppingState(NamedTuple):
     input_scale: np.ndarray | None
     nominal: VesselParams | None
     dt: float
+    theta_sq: np.ndarray | None = None
 
 
 def membership_plus(w: np.ndarray, membership: str, width: np.ndarray) -> np.ndarray:
@@ -276,11 +279,9 @@ class Backstepping:
 
     # -- the f estimate: exact for the oracle ------------------------------
     def _estimate(self, state: BacksteppingState, sig: dict):
+        """``(f, next network weights, their squared norms)``; the oracle has no network."""
         f = exact_f(state.nominal, sig["eta"], sig["eta_dot"], sig["nu"], sig["alpha1"], sig["alpha1_dot"])
-        return f, None
-
-    def _adapt(self, state: BacksteppingState, z2: np.ndarray, basis) -> np.ndarray:
-        return state.theta
+        return f, state.theta, state.theta_sq
 
     # -- one period ----------------------------------------------------------
     def step(self, state: BacksteppingState, measurement: Measurement, reference: Reference):
@@ -300,7 +301,7 @@ class Backstepping:
 
         sig = {"eta": eta, "nu": nu, "eta_dot": eta_dot, "z1": z1, "z2": z2, "alpha1": alpha1,
                "alpha1_dot": alpha1_dot, "eta_ref_dot": reference.eta_dot, "eta_ref_ddot": reference.eta_ddot}
-        fhat, basis = self._estimate(state, sig)
+        fhat, theta, theta_sq = self._estimate(state, sig)  # theta: the weights after (47)
 
         # (38) robust term
         if self.robust_term == "sign":
@@ -332,9 +333,8 @@ class Backstepping:
         if self.auxiliary_system:
             zeta = _auxiliary_step(zeta, z2, _rot(c, s, tau0 - u), g, dt)
 
-        # (47) network weights
-        theta = self._adapt(state, z2, basis)
-        return tau0, state._replace(theta=theta, dhat_plus=dp, dhat_minus=dm, zeta=zeta, fhat=fhat)
+        return tau0, state._replace(theta=theta, dhat_plus=dp, dhat_minus=dm, zeta=zeta, fhat=fhat,
+                                    theta_sq=theta_sq)
 
     def diagnostics(self, state: BacksteppingState) -> dict:
         """``fhat`` used at the last step; ``dhat_plus``, ``dhat_minus``, ``zeta`` after its update; each (N, 3)."""
@@ -412,31 +412,33 @@ class RBFNNBackstepping(Backstepping):
             raise ValueError("input_scale: must be > 0")
         theta = np.repeat(as_batch3(self.initial_weight, n, "initial_weight")[:, :, None], grid.n_nodes, axis=2)
         dp, dm, zeta = self._initial_adaptive(n, gains)
-        return BacksteppingState(theta, dp, dm, zeta, np.zeros((n, 3)), gains, input_scale, None, float(context.dt))
+        return BacksteppingState(theta, dp, dm, zeta, np.zeros((n, 3)), gains, input_scale, None, float(context.dt),
+                                 np.einsum("naj,naj->na", theta, theta))
 
     def _estimate(self, state: BacksteppingState, sig: dict):
         # (42)-(43): network k sees the k-th component of every input signal
         x = np.stack([sig[name] for name in self.inputs], axis=2)
         x /= state.input_scale
-        basis = self.grid.basis(x)
-        return GaussianGrid.output(state.theta, basis), basis
-
-    def _adapt(self, state: BacksteppingState, z2: np.ndarray, basis: np.ndarray) -> np.ndarray:
         # (47): theta_k <- a_k theta_k + c_k H_k, a_k = exp(-2 kappa_k dt), c_k = dt r_k z2_k,
-        # computed as a_k (theta_k + (c_k / a_k) H_k) in this step's own basis array,
-        # so that the step allocates one weight-sized array.
+        # computed as a_k (theta_k + (c_k / a_k) H_k); z2 does not depend on f_hat, so the
+        # output (with the old weights) and the update share one basis evaluation.
         g, dt = state.gains, state.dt
         a = np.exp(-2.0 * dt * g.sigma)
-        basis *= (dt * g.adaptation_rate * z2 / a)[:, :, None]
+        coef = dt * g.adaptation_rate * sig["z2"]
+        if _accel.enabled():
+            return _accel.rbf_output_adapt(state.theta, x, self.grid.centres_1d, self.grid.basis_width, coef, a)
+        basis = self.grid.basis(x)
+        fhat = GaussianGrid.output(state.theta, basis)
+        # in this step's own basis array, so that the step allocates one weight-sized array
+        basis *= (coef / a)[:, :, None]
         basis += state.theta
         basis *= a[:, :, None]
-        return basis
+        return fhat, basis, np.einsum("naj,naj->na", basis, basis)
 
     def diagnostics(self, state: BacksteppingState) -> dict:
         """As :meth:`Backstepping.diagnostics`, plus ``theta_norm`` (N, 1): Frobenius norm of all weights (N)."""
-        th = state.theta.reshape(state.theta.shape[0], -1)
         out = super().diagnostics(state)
-        out["theta_norm"] = np.sqrt(np.einsum("ni,ni->n", th, th))[:, None]
+        out["theta_norm"] = np.sqrt(state.theta_sq.sum(axis=1))[:, None]
         return out
 
 

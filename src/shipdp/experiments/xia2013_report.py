@@ -230,7 +230,7 @@ def write_reproduction(outdir: Path, rep: Reproduction, formats=("png", "svg")) 
         res = rep.results[k]
         for fig, (what, kind, runs) in FIGURES.items():
             sel = {label: res[name] for label, name in runs.items()}
-            title = f"Fig. {fig[3:]} ({k}): {what}"
+            title = f"Fig. {fig[3:]}: {what}\nscenario {k}"
             f = plot_tracking_errors(sel, title=title) if kind == "errors" else plot_forces(sel, title=title)
             save_figure(f, d / fig, formats=formats)
         save_figure(plot_track(res, title=f"x-y track ({k}), all runs"), d / "track", formats=formats)
