@@ -272,6 +272,66 @@ def reproduce(
     out_console.print(f"wrote {outdir} (REPORT.md, metrics.json, figures)", markup=False)
 
 
+@app.command()
+def bench(
+    batch_sizes: str = typer.Option("1,100,1000", "--batch-sizes", help="comma-separated batch sizes"),
+    duration: float = typer.Option(300.0, "--duration", min=0.05, max=100_000.0,
+                                   help="simulated time per run (s); the workload is 300 s as in the paper"),
+    naive_runs: int = typer.Option(2, "--naive-runs", min=0, max=1000,
+                                   help="vessels for the naive one-at-a-time NumPy loop (0: skip)"),
+    workers: int = typer.Option(0, "--workers", min=0, max=256,
+                                help="processes for the parallel row at the largest batch (0: cores; 1: skip)"),
+    json_out: Optional[Path] = typer.Option(None, "--json", help="also write the measurements to this JSON file"),
+):
+    """Time the paper workload (rbfnn-backstepping, 3 x 125 nodes, 300 s at 0.05 s) per batch size."""
+    from . import bench as bm
+    from . import io
+    from .experiments.montecarlo import default_workers
+
+    try:
+        sizes = [int(v) for v in batch_sizes.split(",") if v.strip()]
+    except ValueError:
+        _fail(f"--batch-sizes: not a comma-separated list of integers: {batch_sizes!r}")
+    if not sizes or any(not 1 <= b <= 1_000_000 for b in sizes):
+        _fail(f"--batch-sizes: each must be between 1 and 1000000, got {batch_sizes!r}")
+    if json_out is not None and json_out.is_dir():
+        _fail(f"--json {json_out}: is a directory")
+    nworkers = workers or default_workers()
+    rows = []
+    with err_console.status("") as status:
+        for b in sizes:
+            status.update(f"batch {b}: {b} vessels x {duration:g} s ...")
+            rows.append({"label": f"batch {b}", **bm.run_case(bm.BenchCase(b, duration))})
+        if nworkers > 1:
+            b = max(sizes)
+            status.update(f"batch {b} over {nworkers} processes ...")
+            rows.append({"label": f"batch {b}, {nworkers} processes", **bm.run_parallel(b, nworkers, duration)})
+        naive = None
+        if naive_runs:
+            status.update(f"naive loop: {naive_runs} vessels one at a time, NumPy ...")
+            naive = bm.run_case(bm.BenchCase(naive_runs, duration, naive=True))
+            rows.append({"label": f"naive, {naive_runs} vessels one at a time", **naive})
+    naive_per = naive["wall_s"] / naive["vessel_steps"] if naive else None
+    t = Table(title=f"shipdp bench: xia2013 plant, rbfnn-backstepping 3 x 125 nodes, {duration:g} s at 0.05 s")
+    for head in ("case", "vessels", "wall (s)", "vessel-steps/s", "us / vessel-step", "peak RSS (MiB)",
+                 "speed-up vs naive"):
+        t.add_column(head, justify="left" if head == "case" else "right")
+    for r in rows:
+        per = r["wall_s"] / r["vessel_steps"]
+        r["vessel_steps_per_s"] = r["vessel_steps"] / r["wall_s"]
+        r["speedup_vs_naive"] = naive_per / per if naive_per else None
+        t.add_row(r["label"], str(r["batch"]), f"{r['wall_s']:.2f}", f"{r['vessel_steps_per_s']:.3g}",
+                  f"{per * 1e6:.3g}", f"{r['peak_rss_bytes'] / 2**20:.0f}",
+                  "-" if not naive_per else f"{r['speedup_vs_naive']:.3g}x")
+    out_console.print(t)
+    out_console.print("wall: simulate() inside a fresh process (the parallel row: from the parent, start-up "
+                      "included); peak RSS: whole process (the parallel row: sum over processes)", markup=False)
+    if json_out is not None:
+        io.write_json(json_out, {"duration_s": duration, "controller_period_s": 0.05, "rows": rows,
+                                 "shipdp_version": __version__})
+        out_console.print(f"wrote {json_out}", markup=False)
+
+
 def _slug(name: str) -> str:
     s = "".join(c if c.isalnum() or c in "-_" else "-" for c in name)
     return s.strip("-") or "controller"
