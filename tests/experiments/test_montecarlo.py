@@ -71,10 +71,14 @@ def test_chunked_multiworker_equals_single_process(tmp_path):
     d = _scenario()
     spec1, id1 = _spec(d, runs=10, chunk=10)
     spec2, id2 = _spec(d, runs=10, chunk=3)
+    spec3, id3 = _spec(d, runs=10, chunk=1)  # ten single runs
     a = mc.run_sweep(spec1, tmp_path / "a", id1, workers=1)
     b = mc.run_sweep(spec2, tmp_path / "b", id2, workers=2)
+    c = mc.run_sweep(spec3, tmp_path / "c", id3, workers=2)
     for k in a:
         np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+        np.testing.assert_array_equal(a[k], c[k], err_msg=k)
+    assert np.all(np.isfinite(a["rms_error"])) and np.all(a["rms_error"] > 0)
 
 
 def test_resume_after_interruption_is_byte_identical(tmp_path):

@@ -108,3 +108,16 @@ def test_reproduce_end_to_end_short(tmp_path, capsys):
     rb = doc["robustness"]["results"]["as-published"]["proposed"]
     assert rb["draws"] == 3 and set(rb["median_rms"]) == set(AX)
     assert (out / "provenance.json").exists()
+
+
+def test_reproduce_metrics_identical_across_worker_counts(tmp_path, capsys):
+    """Issue 6: same inputs, byte-identical metrics.json and REPORT.md whatever the number of processes."""
+    outs = []
+    for w in ("1", "2"):
+        out = tmp_path / f"w{w}"
+        assert main(["reproduce", "xia2013", "--out", str(out), "--duration", "4", "--draws", "3",
+                     "--workers", w]) == 0
+        outs.append(out)
+    capsys.readouterr()
+    for name in ("metrics.json", "REPORT.md"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
