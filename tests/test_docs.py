@@ -1,0 +1,16 @@
+"""The option reference cannot go stale: every option of every registered controller type is documented."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from shipdp.controllers import CONTROLLER_TYPES
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "controllers.md"
+
+
+def test_every_controller_option_is_documented():
+    text = DOC.read_text()
+    missing = [f"{name}.{key}" for name, ct in CONTROLLER_TYPES.items() for key in ct.options.model_fields
+               if f"| `{key}` |" not in text.split(f"### `{name}`")[1].split("### ")[0]]
+    assert not missing, f"undocumented in docs/controllers.md: {missing}"
