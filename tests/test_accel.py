@@ -91,3 +91,18 @@ def test_rbfnn_simulation_same_with_and_without_numba(monkeypatch):
     np.testing.assert_allclose(a.eta, b.eta, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(a.diagnostics["theta_norm"], b.diagnostics["theta_norm"], rtol=1e-9)
     assert a.eta[0, -1, 0] > 1.0 and a.diagnostics["theta_norm"][0, -1, 0] > 0  # it moved, and learnt
+
+
+def test_rbf_kernel_far_outside_the_grid_matches_numpy():
+    """Inputs far outside the centres (where a recurrence would under- or overflow) stay exact and finite."""
+    from shipdp.controllers.rbf import GaussianGrid
+
+    grid = GaussianGrid(3, 5, 2.0, None)
+    x = np.array([[[0.3, 40.0, -1e3], [36.0, -35.0, 1e6], [2.0, -2.0, 0.0]]])
+    theta = np.random.default_rng(0).normal(size=(1, 3, grid.n_nodes))
+    coef, decay = np.full((1, 3), 3.0), np.full((1, 3), 0.999)
+    f, new, sq = _accel.rbf_output_adapt(theta, x, grid.centres_1d, grid.basis_width, coef, decay)
+    basis = grid.basis(x)
+    assert np.all(np.isfinite(f)) and np.all(np.isfinite(new))
+    np.testing.assert_allclose(f, np.einsum("naj,naj->na", basis, theta), rtol=1e-12, atol=1e-300)
+    np.testing.assert_allclose(new, decay[..., None] * (theta + (coef / decay)[..., None] * basis), rtol=1e-14)

@@ -119,6 +119,8 @@ if HAVE_NUMBA:
         nd = x.shape[2]
         nc = centres.shape[0]
         nr = nn // nc  # nodes of the first nd - 1 inputs
+        step = centres[1] - centres[0] if nc > 1 else 0.0
+        q2 = np.exp(2.0 * scale * step * step)
         fhat = np.empty((n, na))
         sq = np.empty((n, na))
         out = np.empty_like(theta)
@@ -129,9 +131,18 @@ if HAVE_NUMBA:
         for i in range(n):
             for k in range(na):
                 for d in range(nd):
-                    for j in range(nc):
-                        t = x[i, k, d] - centres[j]
-                        g[d, j] = np.exp(t * t * scale)
+                    t0 = x[i, k, d] - centres[0]
+                    if nc > 1 and t0 * t0 * scale > -600.0:
+                        # uniform grid: g_(j+1) = g_j R Q^j, two exponentials instead of nc
+                        g[d, 0] = np.exp(t0 * t0 * scale)
+                        ratio = np.exp(scale * step * (step - 2.0 * t0))
+                        for j in range(1, nc):
+                            g[d, j] = g[d, j - 1] * ratio
+                            ratio *= q2
+                    else:  # far outside the grid, where the recurrence could under- or overflow
+                        for j in range(nc):
+                            t = x[i, k, d] - centres[j]
+                            g[d, j] = np.exp(t * t * scale)
                 # H(X) (40) = g_last[j] * r[q], node j * nr + q: r is the outer product of the
                 # first nd - 1 inputs (first input fastest), built in place from block nc-1 down
                 r[0] = 1.0
