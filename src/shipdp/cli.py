@@ -1,6 +1,7 @@
 """Command-line interface: parses arguments and wires the library together.
 
-Exit status: 0 success; 2 bad input (invalid scenario, unusable ``--out``,
+Exit status: 0 success; 1 an internal failure (one line; ``SHIPDP_DEBUG=1``
+shows the traceback); 2 bad input (invalid scenario, unusable ``--out``,
 bad option); 3 a run diverged (data up to the fault is written and marked
 incomplete); 130 interrupted.
 """
@@ -8,6 +9,7 @@ incomplete); 130 interrupted.
 from __future__ import annotations
 
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Optional
@@ -18,7 +20,7 @@ from rich.table import Table
 
 from . import __version__
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="shipdp: simulate and benchmark dynamic-positioning controllers (Xia et al. 2013).")
@@ -296,21 +298,14 @@ def bench(
         _fail(f"--batch-sizes: each must be between 1 and 1000000, got {batch_sizes!r}")
     if json_out is not None and json_out.is_dir():
         _fail(f"--json {json_out}: is a directory")
+    if json_out is not None and not json_out.resolve().parent.is_dir():
+        _fail(f"--json {json_out}: directory {json_out.resolve().parent} does not exist")
     nworkers = workers or default_workers()
-    rows = []
-    with err_console.status("") as status:
-        for b in sizes:
-            status.update(f"batch {b}: {b} vessels x {duration:g} s ...")
-            rows.append({"label": f"batch {b}", **bm.run_case(bm.BenchCase(b, duration))})
-        if nworkers > 1:
-            b = max(sizes)
-            status.update(f"batch {b} over {nworkers} processes ...")
-            rows.append({"label": f"batch {b}, {nworkers} processes", **bm.run_parallel(b, nworkers, duration)})
-        naive = None
-        if naive_runs:
-            status.update(f"naive loop: {naive_runs} vessels one at a time, NumPy ...")
-            naive = bm.run_case(bm.BenchCase(naive_runs, duration, naive=True))
-            rows.append({"label": f"naive, {naive_runs} vessels one at a time", **naive})
+    try:
+        rows, naive = _bench_rows(bm, sizes, duration, naive_runs, nworkers)
+    except RuntimeError as err:
+        _fail(str(err), EXIT_FAILED)
+
     naive_per = naive["wall_s"] / naive["vessel_steps"] if naive else None
     t = Table(title=f"shipdp bench: xia2013 plant, rbfnn-backstepping 3 x 125 nodes, {duration:g} s at 0.05 s")
     for head in ("case", "vessels", "wall (s)", "vessel-steps/s", "us / vessel-step", "peak RSS (MiB)",
@@ -327,9 +322,29 @@ def bench(
     out_console.print("wall: simulate() inside a fresh process (the parallel row: from the parent, start-up "
                       "included); peak RSS: whole process (the parallel row: sum over processes)", markup=False)
     if json_out is not None:
-        io.write_json(json_out, {"duration_s": duration, "controller_period_s": 0.05, "rows": rows,
-                                 "shipdp_version": __version__})
+        try:
+            io.write_json(json_out, {"duration_s": duration, "controller_period_s": 0.05, "rows": rows,
+                                     "shipdp_version": __version__})
+        except OSError as err:
+            _fail(f"--json {json_out}: cannot write ({err.strerror})")
         out_console.print(f"wrote {json_out}", markup=False)
+
+
+def _bench_rows(bm, sizes, duration, naive_runs, nworkers):
+    rows, naive = [], None
+    with err_console.status("") as status:
+        for b in sizes:
+            status.update(f"batch {b}: {b} vessels x {duration:g} s ...")
+            rows.append({"label": f"batch {b}", **bm.run_case(bm.BenchCase(b, duration))})
+        if nworkers > 1:
+            b = max(sizes)
+            status.update(f"batch {b} over {nworkers} processes ...")
+            rows.append({"label": f"batch {b}, {nworkers} processes", **bm.run_parallel(b, nworkers, duration)})
+        if naive_runs:
+            status.update(f"naive loop: {naive_runs} vessels one at a time, NumPy ...")
+            naive = bm.run_case(bm.BenchCase(naive_runs, duration, naive=True))
+            rows.append({"label": f"naive, {naive_runs} vessels one at a time", **naive})
+    return rows, naive
 
 
 def _slug(name: str) -> str:
@@ -346,6 +361,12 @@ def main(argv: Optional[list[str]] = None) -> int:
         return EXIT_INTERRUPTED
     except SystemExit as e:
         return int(e.code or 0) if not isinstance(e.code, str) else 1
+    except Exception as e:  # a bug, not a user error: one line, unless debugging
+        if os.environ.get("SHIPDP_DEBUG"):
+            raise
+        err_console.print(f"internal error: {type(e).__name__}: {e} (set SHIPDP_DEBUG=1 for the traceback)",
+                          markup=False)
+        return EXIT_FAILED
     return EXIT_OK
 
 
