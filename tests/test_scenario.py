@@ -140,3 +140,9 @@ def test_explicit_matrices_without_preset(base):
     d["vessel"].pop("quadratic_damping")
     with pytest.raises(ScenarioError, match=r"^vessel\.quadratic_damping: missing"):
         parse_scenario(d)
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.toml")), ids=lambda p: p.name)
+def test_every_example_is_valid_and_builds(path):
+    rt = build_runtime(load_scenario(path))
+    assert rt.controllers and rt.settings.steps > 0
