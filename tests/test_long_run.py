@@ -15,18 +15,12 @@ HOUR = 3600.0
 EVERY = 1200  # record once a minute (0.05 s period)
 
 
-def _run(duration: float):
+def _run(duration: float, record_every: int | None = EVERY):
     rt = build_runtime(load_paper_scenario("feasible-reference"))
     ctrl = rt.controllers["proposed"]  # the default rbfnn-backstepping: crisp memberships, sign, compensation
     st = SimulationSettings(duration, rt.settings.controller_period, rt.settings.substeps)
-    tracemalloc.start()
-    try:
-        res = simulate(rt.plant, ctrl, rt.reference, st, initial_eta=rt.initial_eta, initial_nu=rt.initial_nu,
-                       record_every=EVERY)
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
-    return res, peak
+    return simulate(rt.plant, ctrl, rt.reference, st, initial_eta=rt.initial_eta, initial_nu=rt.initial_nu,
+                    record_every=record_every)
 
 
 def _window(res, a_h, b_h):
@@ -35,26 +29,26 @@ def _window(res, a_h, b_h):
 
 @pytest.mark.slow
 def test_24_hour_station_keeping_bounded_without_drift():
-    res, peak = _run(24 * HOUR)
-    short, peak_short = _run(1 * HOUR)
+    res = _run(24 * HOUR)
     assert res.complete and not res.diverged.any()
     err = res.eta[0] - res.eta_ref[0]
     err[:, 2] = np.degrees(np.angle(np.exp(1j * err[:, 2])))
     abs_err = np.abs(err)
     early, late = _window(res, 2, 8), _window(res, 18, 24)
-    settled = res.t >= 2 * HOUR
-    worst = abs_err[settled].max(axis=0)
-    print(f"\n24 h: worst |error| after 2 h x {worst[0]:.4g} m, y {worst[1]:.4g} m, psi {worst[2]:.4g} deg")
+    worst = abs_err[res.t >= 2 * HOUR].max(axis=0)
+    print(f"\n24 h: worst |error| after 2 h x {worst[0]:.4g} m, y {worst[1]:.4g} m, psi {worst[2]:.4g} deg; "
+          f"final position error {res.eta[0, -1] - res.setpoint[0]}")
     # C1's bound (Fig. 4): the vessel holds the set-point all day
     assert np.all(worst < [0.05, 0.05, 0.1]), worst
-    # no drift: the last six hours are no worse than hours 2-8
-    assert np.all(abs_err[late].max(axis=0) <= 1.2 * abs_err[early].max(axis=0) + [1e-3, 1e-3, 1e-3])
+    # no drift: the last six hours are no worse than hours 2-8, and centred on the set-point
+    assert np.all(abs_err[late].max(axis=0) <= 1.2 * abs_err[early].max(axis=0) + 1e-3)
     assert np.all(np.abs(err[late].mean(axis=0)) < [0.01, 0.01, 0.02])
 
     theta = res.diagnostics["theta_norm"][0, :, 0]
     dp, dm = res.diagnostics["dhat_plus"][0], res.diagnostics["dhat_minus"][0]
     print(f"24 h: theta_norm max {theta.max():.4g} (hours 2-8 {theta[early].max():.4g}, "
-          f"18-24 {theta[late].max():.4g}); dhat_plus max {dp.max(axis=0)}, dhat_minus max {dm.max(axis=0)}")
+          f"18-24 {theta[late].max():.4g}); dhat_plus max {dp.max(axis=0)}, dhat_minus max {dm.max(axis=0)} "
+          f"(N, N, N m)")
     assert np.all(np.isfinite(theta)) and theta.max() > 0
     # the sigma-modification keeps the weights in a bounded regime: no growth over the day
     assert theta[late].max() <= 1.05 * theta[early].max()
@@ -64,11 +58,18 @@ def test_24_hour_station_keeping_bounded_without_drift():
     assert np.all(dp[late].max(axis=0) <= 1.05 * dp[early].max(axis=0) + 1e-6 * limit)
     assert np.all(dm[late].max(axis=0) <= 1.05 * dm[early].max(axis=0) + 1e-6 * limit)
 
-    # flat memory: beyond the (preallocated) once-a-minute record, 24 h costs what 1 h costs
-    record_bytes = sum(v.nbytes for v in (res.eta, res.nu, res.eta_ref, res.eta_ref_dot, res.tau, res.tau_cmd))
-    record_bytes += sum(v.nbytes for v in res.diagnostics.values())
-    short_bytes = sum(v.nbytes for v in (short.eta, short.nu, short.eta_ref, short.eta_ref_dot, short.tau,
-                                         short.tau_cmd)) + sum(v.nbytes for v in short.diagnostics.values())
-    print(f"24 h: traced peak {peak / 2**20:.2f} MiB (1 h: {peak_short / 2**20:.2f} MiB; "
-          f"records {record_bytes / 2**20:.2f} vs {short_bytes / 2**20:.2f} MiB)")
-    assert peak - peak_short <= 2 * (record_bytes - short_bytes) + 2**20
+
+@pytest.mark.slow
+def test_memory_is_flat_without_saved_time_series():
+    peaks = {}
+    for hours in (0.25, 1.0):
+        tracemalloc.start()
+        try:
+            res = _run(hours * HOUR, record_every=None)
+            peaks[hours] = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert res.eta is None and res.metrics.rms_error.shape == (1, 3)
+    print(f"\ntraced peak: 15 min {peaks[0.25] / 2**10:.0f} KiB, 1 h {peaks[1.0] / 2**10:.0f} KiB")
+    # four times the duration costs no more memory (a per-step leak of even 8 bytes would add 400 KiB)
+    assert peaks[1.0] - peaks[0.25] < 64 * 2**10
