@@ -11,6 +11,10 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "controllers.md"
 
 def test_every_controller_option_is_documented():
     text = DOC.read_text()
-    missing = [f"{name}.{key}" for name, ct in CONTROLLER_TYPES.items() for key in ct.options.model_fields
-               if f"| `{key}` |" not in text.split(f"### `{name}`")[1].split("### ")[0]]
+    # the built-in types (other tests register their own)
+    builtin = {n: ct for n, ct in CONTROLLER_TYPES.items() if ct.options.__module__.startswith("shipdp.")}
+    assert {"pid", "open-loop", "rbfnn-backstepping", "backstepping"} <= set(builtin)
+    missing = [name for name in builtin if f"### `{name}`" not in text]
+    missing += [f"{name}.{key}" for name, ct in builtin.items() for key in ct.options.model_fields
+                if f"### `{name}`" in text and f"| `{key}` |" not in text.split(f"### `{name}`")[1].split("### ")[0]]
     assert not missing, f"undocumented in docs/controllers.md: {missing}"
