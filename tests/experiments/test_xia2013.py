@@ -110,8 +110,12 @@ def test_reproduce_end_to_end_short(tmp_path, capsys):
     assert (out / "provenance.json").exists()
 
 
-def test_reproduce_metrics_identical_across_worker_counts(tmp_path, capsys):
-    """Issue 6: same inputs, byte-identical metrics.json and REPORT.md whatever the number of processes."""
+def test_reproduce_metrics_identical_across_worker_counts(tmp_path, capsys, monkeypatch):
+    """Issue 6: same inputs, byte-identical metrics.json and REPORT.md whatever the number of processes,
+    and whatever order the processes finish in (forced here to the reverse of the submission order)."""
+    from concurrent.futures import as_completed
+
+    monkeypatch.setattr(xia2013, "as_completed", lambda fs: reversed(list(as_completed(fs))))
     outs = []
     for w in ("1", "2"):
         out = tmp_path / f"w{w}"

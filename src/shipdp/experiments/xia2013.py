@@ -225,9 +225,11 @@ def run_reproduction(duration: float | None = None, draws: int = 50, seed: int =
             futs = {ex.submit(t[3], *t[4]): t for t in tasks}
             for f in as_completed(futs):
                 store(futs[f], f.result())
-    # keep the file order of controllers
+    # a fixed order, not the order the processes finished in: the file order of controllers
     for k, s in scen.items():
         rep.results[k] = {c.name: rep.results[k][c.name] for c in s.controller}
+        rep.failures[k] = {c.name: rep.failures[k][c.name] for c in s.controller if c.name in rep.failures[k]}
+        rep.robustness[k] = {n: rep.robustness[k][n] for n in ROBUST_CONTROLLERS if n in rep.robustness[k]}
     return rep
 
 
