@@ -229,7 +229,7 @@ def test_diagnostics_panels_labels_and_data(diag_result):
     axes = fig.axes
     assert len(axes) == 3 + 1 + 1  # one panel per component of fhat; theta_norm; 5 weights in one panel
     labels = [ax.get_ylabel() for ax in axes]
-    assert labels == ["fhat_x [N]", "fhat_y [N]", "fhat_psi [N m]", "theta_norm [-]", "weights"]
+    assert labels == ["fhat_x [N]", "fhat_y [N]", "fhat_psi [N m]", "theta_norm [N, N m]", "weights"]
     for j in range(3):
         (ln,) = axes[j].get_lines()
         np.testing.assert_array_equal(ln.get_ydata(), diag_result.diagnostics["fhat"][0, :, j])

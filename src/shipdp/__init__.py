@@ -19,7 +19,8 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from .actuator import ActuatorParams, actuator_output, deadzone, saturate
-from .controllers import CONTROLLER_TYPES, PID, Controller, ControllerContext, Measurement, OpenLoop, Reference, register
+from .controllers import (CONTROLLER_TYPES, PID, Backstepping, Controller, ControllerContext, Measurement, OpenLoop,
+                          RBFNNBackstepping, Reference, register)
 from .environment import EnvironmentParams
 from .metrics import Metrics
 from .reference import ReferenceParams
@@ -32,6 +33,6 @@ __all__ = [
     "VesselParams", "vessel_preset", "ActuatorParams", "actuator_output", "deadzone", "saturate",
     "EnvironmentParams", "ReferenceParams", "Plant", "SimulationSettings", "SimulationResult",
     "SimulationDiverged", "simulate", "Metrics", "Controller", "ControllerContext", "Measurement",
-    "Reference", "PID", "OpenLoop", "register", "CONTROLLER_TYPES", "Scenario", "ScenarioError",
+    "Reference", "PID", "OpenLoop", "RBFNNBackstepping", "Backstepping", "register", "CONTROLLER_TYPES", "Scenario", "ScenarioError",
     "load_scenario", "parse_scenario", "build_runtime",
 ]

@@ -38,7 +38,7 @@ DIAGNOSTIC_UNITS: dict[str, tuple[str, ...]] = {
     "dhat_plus": ("N", "N", "N m"),
     "dhat_minus": ("N", "N", "N m"),
     "zeta": ("m/s", "m/s", "rad/s"),
-    "theta_norm": ("-",),
+    "theta_norm": ("N, N m",),  # weights of the x, y (N) and psi (N m) networks together
 }
 
 _RC = {

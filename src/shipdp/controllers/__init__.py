@@ -15,8 +15,8 @@ from .base import Controller, ControllerContext, Measurement, Reference
 from .open_loop import OpenLoop, OpenLoopOptions
 from .pid import PID, PIDOptions
 
-__all__ = ["Controller", "ControllerContext", "Measurement", "Reference", "PID", "OpenLoop",
-           "ControllerType", "CONTROLLER_TYPES", "register"]
+__all__ = ["Controller", "ControllerContext", "Measurement", "Reference", "PID", "OpenLoop", "Backstepping",
+           "RBFNNBackstepping", "ControllerType", "CONTROLLER_TYPES", "register"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,7 @@ register("pid", PIDOptions, PIDOptions.build, "DP PID on the earth-frame error w
 register("open-loop", OpenLoopOptions, OpenLoopOptions.build, "constant body-frame force through the actuator")
 
 from . import backstepping as _backstepping  # noqa: E402
+from .backstepping import Backstepping, RBFNNBackstepping  # noqa: E402
 
 register("rbfnn-backstepping", _backstepping.RBFNNOptions, _backstepping.RBFNNOptions.build,
          "Xia et al. (2013) adaptive RBF-NN backstepping with saturation auxiliary system and dead-zone compensator")
