@@ -108,6 +108,15 @@ def test_reproduce_end_to_end_short(tmp_path, capsys):
     rb = doc["robustness"]["results"]["as-published"]["proposed"]
     assert rb["draws"] == 3 and set(rb["median_rms"]) == set(AX)
     assert (out / "provenance.json").exists()
+    # learnt dead-zone widths are reported against the plant's, inside the projection box [0, 0.5 L]
+    for k in doc["scenarios"]:
+        est = doc["scenarios"][k]["deadzone_estimates"]["proposed"]
+        assert est["true_plus"] == {"surge": 6e4, "sway": 6e4, "yaw": 6e4}
+        limit = dict(zip(("surge", "sway", "yaw"), (2e5, 1.5e5, 1.5e7)))
+        for a in limit:
+            assert 0 <= est["estimate_plus"][a] <= 0.5 * limit[a] and 0 <= est["estimate_minus"][a] <= 0.5 * limit[a]
+        assert est["estimate_plus"]["surge"] > 1e4  # it learnt something in 20 s
+    assert "Dead-zone widths learnt by (39)" in report
 
 
 def test_reproduce_metrics_identical_across_worker_counts(tmp_path, capsys, monkeypatch):

@@ -40,10 +40,33 @@ def _metrics(rep: Reproduction, key: str) -> dict:
     return out
 
 
+BODY_AXES = ("surge", "sway", "yaw")
+
+
+def _deadzone_estimates(rep: Reproduction, key: str) -> dict:
+    """Final width estimates d_hat+ and d_hat- of the compensated controllers against the plant's (N, N, N m)."""
+    act = rep.scenarios[key].actuator
+    if act.deadzone_plus is None:
+        return {}
+    out = {}
+    for name in ("proposed", "proposed-smooth"):
+        res = rep.results[key].get(name)
+        if res is None or "dhat_plus" not in res.diagnostics:
+            continue
+        dp, dm = res.diagnostics["dhat_plus"][0, -1], res.diagnostics["dhat_minus"][0, -1]
+        out[name] = {"time_s": float(res.t[-1]),
+                     "true_plus": dict(zip(BODY_AXES, map(float, act.deadzone_plus))),
+                     "estimate_plus": dict(zip(BODY_AXES, dp.tolist())),
+                     "true_minus": dict(zip(BODY_AXES, map(float, act.deadzone_minus))),
+                     "estimate_minus": dict(zip(BODY_AXES, dm.tolist()))}
+    return out
+
+
 def reproduction_document(rep: Reproduction) -> dict:
     """The ``metrics.json`` of a reproduction (no timestamps)."""
     scen = {k: {"name": rep.scenarios[k].name, "controllers": _metrics(rep, k),
-                "feasibility": feasibility_rows(rep.scenarios[k])} for k in SCENARIOS}
+                "feasibility": feasibility_rows(rep.scenarios[k]),
+                "deadzone_estimates": _deadzone_estimates(rep, k)} for k in SCENARIOS}
     by_scenario = {k: evaluate_claims(scen[k]["controllers"]) for k in SCENARIOS}
     claims = {}
     for c in ("C1", "C2", "C3", "C4"):
@@ -183,6 +206,17 @@ def _report(rep: Reproduction, doc: dict) -> str:
             L += ["", "Diverged runs: " + "; ".join(fails.values())]
         L += ["", f"## Scenario {k}: claims", ""]
         L += _claims_table(evaluate_claims(doc["scenarios"][k]["controllers"]))
+        est = doc["scenarios"][k]["deadzone_estimates"]
+        if est:
+            L += ["", f"Dead-zone widths learnt by (39), at the end of the run, against the plant's (N, N, N m). "
+                  "The law raises an estimate whenever the vessel lags the command, whatever the cause, so an "
+                  "axis that lags for another reason (slow yaw, saturation) over-estimates, up to the projection "
+                  "bound:", "", "| controller | axis | d+ true | d+ learnt | d- true | d- learnt |",
+                  "|---|---|---|---|---|---|"]
+            for name, e in est.items():
+                for a in BODY_AXES:
+                    L.append(f"| {name} | {a} | {_f(e['true_plus'][a])} | {_f(e['estimate_plus'][a])} | "
+                             f"{_f(e['true_minus'][a])} | {_f(e['estimate_minus'][a])} |")
         L += ["", f"Figures: [Fig. 4]({k}/fig4.png), [Fig. 5]({k}/fig5.png), [Fig. 6]({k}/fig6.png), "
               f"[Fig. 7]({k}/fig7.png), [track]({k}/track.png), [proposed diagnostics]({k}/diagnostics_proposed.png)"
               " (SVG beside each PNG)."]
