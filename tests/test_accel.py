@@ -69,7 +69,7 @@ def test_rbf_kernel_matches_numpy_network(n_inputs, nodes):
     theta0 = theta.copy()
     f, new, sq = _accel.rbf_output_adapt(theta, x, grid.centres_1d, grid.basis_width, coef, decay)
     basis = grid.basis(x)
-    ref_new = decay[..., None] * (theta + (coef / decay)[..., None] * basis)
+    ref_new = decay[..., None] * theta + coef[..., None] * basis
     np.testing.assert_allclose(f, np.einsum("naj,naj->na", basis, theta), rtol=1e-12)
     np.testing.assert_allclose(new, ref_new, rtol=1e-14, atol=1e-300)
     np.testing.assert_allclose(sq, np.sum(ref_new**2, axis=-1), rtol=1e-13)
@@ -105,4 +105,4 @@ def test_rbf_kernel_far_outside_the_grid_matches_numpy():
     basis = grid.basis(x)
     assert np.all(np.isfinite(f)) and np.all(np.isfinite(new))
     np.testing.assert_allclose(f, np.einsum("naj,naj->na", basis, theta), rtol=1e-12, atol=1e-300)
-    np.testing.assert_allclose(new, decay[..., None] * (theta + (coef / decay)[..., None] * basis), rtol=1e-14)
+    np.testing.assert_allclose(new, decay[..., None] * theta + coef[..., None] * basis, rtol=1e-14)

@@ -21,13 +21,20 @@ from hypothesis import strategies as st
 
 from shipdp.feasibility import feasibility, plausibility_warnings
 from shipdp.run import run_scenario
-from shipdp.scenario import ScenarioError, build_runtime, parse_scenario
+from shipdp.scenario import key_name, ScenarioError, build_runtime, parse_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 with open(EXAMPLES / "xia2013-pid.toml", "rb") as _fh:
     BASE = tomllib.load(_fh)
 BASE["simulation"]["duration"] = 2.0
 BASE["simulation"]["controller_period"] = 0.1
+# the paper's controller and its oracle, with options to mutate
+BASE["controller"] += [
+    {"name": "rbf", "type": "rbfnn-backstepping", "membership": "smooth", "robust_term": "tanh",
+     "nodes_per_input": 3, "bandwidth": [0.1, 0.1, 0.1], "b_m": [1e4, 1e4, 1e6], "initial_weight": 0.0,
+     "inputs": ["eta_dot", "alpha1", "alpha1_dot"], "input_scale": [None, 0.02, None]},
+    {"name": "oracle", "type": "backstepping", "k1": 0.2, "deadzone_max": [1e5, 1e5, 1e7], "mu": 0.5},
+]
 TOP_KEYS = set(BASE) | {"montecarlo", "description", "scenario"}
 
 numbers = st.one_of(
@@ -113,7 +120,8 @@ def test_fuzzed_scenarios_fail_cleanly_or_run(doc):
         key, sep, reason = msg.partition(": ")
         assert sep and reason.strip(), msg
         # the key path starts at a top-level key of the document (or names the whole scenario)
-        assert any(key == k or key.startswith((f"{k}.", f"{k}[")) for k in TOP_KEYS | set(map(str, doc))), msg
+        tops = {key_name(k) for k in TOP_KEYS | set(map(str, doc))}
+        assert any(key == k or key.startswith((f"{k}.", f"{k}[")) for k in tops), msg
         return
     rt = build_runtime(sc)
     feasibility(rt)

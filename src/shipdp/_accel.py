@@ -55,7 +55,7 @@ if HAVE_NUMBA:
         out[4] = minv[1, 0] * f0 + minv[1, 1] * f1 + minv[1, 2] * f2
         out[5] = minv[2, 0] * f0 + minv[2, 1] * f1 + minv[2, 2] * f2
 
-    @numba.njit(cache=True, fastmath=False)
+    @numba.njit(cache=True, fastmath=False, error_model="numpy")
     def _rk4_period(mass, minv, dl, q, x, tau, const, amp, freq, phase, bgm, t0, h, substeps):  # pragma: no cover
         n = x.shape[0]
         out = np.empty_like(x)
@@ -113,7 +113,7 @@ def rk4_period(vessel, env, x: np.ndarray, tau: np.ndarray, b_gm, t0: float, h: 
 
 
 if HAVE_NUMBA:
-    @numba.njit(cache=True, fastmath=False)
+    @numba.njit(cache=True, fastmath=False, error_model="numpy")
     def _rbf_output_adapt(theta, x, centres, scale, coef, decay):  # pragma: no cover - compiled
         n, na, nn = theta.shape
         nd = x.shape[2]
@@ -156,7 +156,7 @@ if HAVE_NUMBA:
                 if nd == 1:
                     r[0] = 1.0
                 a = decay[i, k]
-                ca = coef[i, k] / a
+                c = coef[i, k]
                 for q in range(nr):
                     acc[q] = 0.0
                     accq[q] = 0.0
@@ -166,7 +166,7 @@ if HAVE_NUMBA:
                     for q in range(nr):
                         hm = gj * r[q]
                         th = theta[i, k, base + q]
-                        o = a * (th + ca * hm)  # (47)
+                        o = a * th + c * hm  # (47)
                         out[i, k, base + q] = o
                         acc[q] += hm * th  # f_hat = H^T theta with the old weights
                         accq[q] += o * o
@@ -182,7 +182,7 @@ if HAVE_NUMBA:
 
 def rbf_output_adapt(theta: np.ndarray, x: np.ndarray, centres_1d: np.ndarray, basis_width: float,
                      coef: np.ndarray, decay: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Network output ``H^T theta``, the next weights ``decay (theta + coef / decay H)`` and their
+    """Network output ``H^T theta``, the next weights ``decay theta + coef H`` and their
     squared norm per network, in one pass.
 
     Same result as :meth:`shipdp.controllers.rbf.GaussianGrid.basis`, ``output``

@@ -103,10 +103,10 @@ def plausibility_warnings(runtime) -> list[dict]:
     v = runtime.plant.vessel
     m = np.diagonal(v.mass[0])
     d = np.diagonal(v.linear_damping[0])
-    with np.errstate(divide="ignore"):
-        tconst = np.where(d > 0, m / d, np.inf)
     wref = runtime.reference.natural_frequency[0]
-    fastest = min(float(np.min(tconst)), float(np.min(1.0 / wref)))
+    with np.errstate(divide="ignore", over="ignore"):  # zero damping, denormal frequencies: inf is right
+        tconst = np.where(d > 0, m / d, np.inf)
+        fastest = min(float(np.min(tconst)), float(np.min(1.0 / wref)))
     if runtime.settings.controller_period > 0.1 * fastest:
         out.append({"name": "controller-period-long",
                     "message": f"controller_period {runtime.settings.controller_period:g} s exceeds a tenth of the "

@@ -13,7 +13,9 @@ key, e.g. ``vessel.mass: must be symmetric``.
 
 from __future__ import annotations
 
+import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -289,13 +291,22 @@ class Scenario(BaseModel):
         return self
 
 
+_BARE_KEY = re.compile(r"[A-Za-z0-9_\-/]+(\[\d+\])*(\.[A-Za-z0-9_\-/]+(\[\d+\])*)*")  # incl. dotted paths
+
+
+def key_name(part) -> str:
+    """A key as TOML writes it: bare when it can be, else quoted and escaped (never a newline)."""
+    part = str(part)
+    return part if _BARE_KEY.fullmatch(part) else json.dumps(part)
+
+
 def _loc(loc) -> str:
     out = ""
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
         else:
-            out += ("." if out else "") + str(part)
+            out += ("." if out else "") + key_name(part)
     return out
 
 

@@ -419,9 +419,9 @@ class RBFNNBackstepping(Backstepping):
         # (42)-(43): network k sees the k-th component of every input signal
         x = np.stack([sig[name] for name in self.inputs], axis=2)
         x /= state.input_scale
-        # (47): theta_k <- a_k theta_k + c_k H_k, a_k = exp(-2 kappa_k dt), c_k = dt r_k z2_k,
-        # computed as a_k (theta_k + (c_k / a_k) H_k); z2 does not depend on f_hat, so the
-        # output (with the old weights) and the update share one basis evaluation.
+        # (47): theta_k <- a_k theta_k + c_k H_k, a_k = exp(-2 kappa_k dt), c_k = dt r_k z2_k;
+        # z2 does not depend on f_hat, so the output (with the old weights) and the update
+        # share one basis evaluation.
         g, dt = state.gains, state.dt
         a = np.exp(-2.0 * dt * g.sigma)
         coef = dt * g.adaptation_rate * sig["z2"]
@@ -429,11 +429,10 @@ class RBFNNBackstepping(Backstepping):
             return _accel.rbf_output_adapt(state.theta, x, self.grid.centres_1d, self.grid.basis_width, coef, a)
         basis = self.grid.basis(x)
         fhat = GaussianGrid.output(state.theta, basis)
-        # in this step's own basis array, so that the step allocates one weight-sized array
-        basis *= (coef / a)[:, :, None]
-        basis += state.theta
-        basis *= a[:, :, None]
-        return fhat, basis, np.einsum("naj,naj->na", basis, basis)
+        basis *= coef[:, :, None]  # this step's own array: c_k H_k
+        theta = state.theta * a[:, :, None]
+        theta += basis
+        return fhat, theta, np.einsum("naj,naj->na", theta, theta)
 
     def diagnostics(self, state: BacksteppingState) -> dict:
         """As :meth:`Backstepping.diagnostics`, plus ``theta_norm`` (N, 1): Frobenius norm of all weights (N)."""
