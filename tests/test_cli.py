@@ -163,3 +163,22 @@ def test_console_script_no_traceback(tmp_path):
     r = subprocess.run([sys.executable, "-m", "shipdp.cli", "check", str(p)], capture_output=True, text=True)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and r.stderr.strip().count("\n") == 0
+
+
+@pytest.mark.parametrize("argv", [
+    ["montecarlo", "examples/xia2013-pid.toml", "--runs", "0", "--out", "OUT"],
+    ["simulate"],
+    ["frobnicate"],
+    ["bench", "--duration", "-1"],
+    ["reproduce", "xia2013", "--out", "OUT", "--draws", "many"],
+    ["simulate", "examples/xia2013-pid.toml", "--out", "OUT", "--bogus"],
+])
+def test_bad_options_are_one_line_exit_2(argv, tmp_path, capsys):
+    root = Path(__file__).resolve().parents[1]
+    argv = [str(root / a) if a.startswith("examples/") else str(tmp_path / "o") if a == "OUT" else a for a in argv]
+    code = main(argv)
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 2
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert not (tmp_path / "o").exists()

@@ -355,19 +355,27 @@ def _slug(name: str) -> str:
 def main(argv: Optional[list[str]] = None) -> int:
     """Console-script entry point."""
     try:
-        app(args=argv, standalone_mode=True)
+        rv = app(args=argv, standalone_mode=False)
+        return rv if isinstance(rv, int) else EXIT_OK
     except KeyboardInterrupt:
         err_console.print("interrupted", markup=False)
         return EXIT_INTERRUPTED
     except SystemExit as e:
         return int(e.code or 0) if not isinstance(e.code, str) else 1
-    except Exception as e:  # a bug, not a user error: one line, unless debugging
+    except Exception as e:
+        if hasattr(e, "format_message") and isinstance(getattr(e, "exit_code", None), int):
+            # click/typer usage errors (bad option, missing argument): one line, not a usage box
+            if type(e).__name__ == "NoArgsIsHelpError":
+                e.show()
+                return e.exit_code
+            err_console.print(f"error: {' '.join(e.format_message().split())} (see shipdp --help)", markup=False)
+            return e.exit_code
+        # a bug, not a user error: one line, unless debugging
         if os.environ.get("SHIPDP_DEBUG"):
             raise
         err_console.print(f"internal error: {type(e).__name__}: {e} (set SHIPDP_DEBUG=1 for the traceback)",
                           markup=False)
         return EXIT_FAILED
-    return EXIT_OK
 
 
 if __name__ == "__main__":  # pragma: no cover
