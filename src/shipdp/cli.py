@@ -250,11 +250,14 @@ def reproduce(
     n_tasks = len(xia2013.SCENARIOS) * (6 + (len(xia2013.ROBUST_CONTROLLERS) if draws else 0))
     with _progress() as prog:
         task = prog.add_task("reproduce xia2013", total=n_tasks + 1)
-        rep = xia2013.run_reproduction(duration=duration, draws=draws, seed=seed,
-                                       workers=workers or default_workers(),
+        nworkers = workers or default_workers()
+        rep = xia2013.run_reproduction(duration=duration, draws=draws, seed=seed, workers=nworkers,
                                        progress=lambda label: prog.update(task, advance=1, description=label))
         prog.update(task, description="figures and report")
-        doc = write_reproduction(outdir, rep)
+        try:
+            doc = write_reproduction(outdir, rep, workers=nworkers)
+        except RuntimeError as err:
+            _fail(str(err), EXIT_FAILED)
         prog.update(task, advance=1)
     digest = io.canonical_hash({k: s.model_dump(mode="json") for k, s in rep.scenarios.items()})
     io.write_provenance(outdir, scenario_hash=digest, seed=seed, argv=sys.argv)

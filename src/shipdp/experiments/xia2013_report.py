@@ -256,22 +256,45 @@ def _report(rep: Reproduction, doc: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def write_reproduction(outdir: Path, rep: Reproduction, formats=("png", "svg")) -> dict:
-    """Write figures, time series, metrics.json and REPORT.md; return the metrics document."""
+def _scenario_figures(d: Path, res: dict, key: str, formats) -> None:
+    for fig, (what, kind, runs) in FIGURES.items():
+        sel = {label: res[name] for label, name in runs.items()}
+        title = f"Fig. {fig[3:]}: {what}\nscenario {key}"
+        f = plot_tracking_errors(sel, title=title) if kind == "errors" else plot_forces(sel, title=title)
+        save_figure(f, d / fig, formats=formats)
+    save_figure(plot_track(res, title=f"x-y track ({key}), all runs"), d / "track", formats=formats)
+    if res["proposed"].diagnostics:
+        save_figure(plot_diagnostics(res["proposed"], title=f"proposed controller diagnostics ({key})"),
+                    d / "diagnostics_proposed", formats=formats)
+
+
+def write_reproduction(outdir: Path, rep: Reproduction, formats=("png", "svg"), workers: int = 1) -> dict:
+    """Write figures, time series, metrics.json and REPORT.md; return the metrics document.
+
+    With ``workers`` > 1 (and ``fork`` available) each scenario's figures are
+    drawn in a child process while this one writes the time series: drawing
+    is most of the time. The files are the same either way.
+    """
+    import multiprocessing as mp
+
     for k in SCENARIOS:
-        d = outdir / k
-        d.mkdir(parents=True, exist_ok=True)
-        res = rep.results[k]
-        for fig, (what, kind, runs) in FIGURES.items():
-            sel = {label: res[name] for label, name in runs.items()}
-            title = f"Fig. {fig[3:]}: {what}\nscenario {k}"
-            f = plot_tracking_errors(sel, title=title) if kind == "errors" else plot_forces(sel, title=title)
-            save_figure(f, d / fig, formats=formats)
-        save_figure(plot_track(res, title=f"x-y track ({k}), all runs"), d / "track", formats=formats)
-        if res["proposed"].diagnostics:
-            save_figure(plot_diagnostics(res["proposed"], title=f"proposed controller diagnostics ({k})"),
-                        d / "diagnostics_proposed", formats=formats)
-        write_timeseries_csv(d / "timeseries.csv", res)
+        (outdir / k).mkdir(parents=True, exist_ok=True)
+    procs = []
+    if workers > 1 and "fork" in mp.get_all_start_methods():
+        ctx = mp.get_context("fork")
+        for k in SCENARIOS:
+            p = ctx.Process(target=_scenario_figures, args=(outdir / k, rep.results[k], k, formats), daemon=True)
+            p.start()
+            procs.append((k, p))
+    else:
+        for k in SCENARIOS:
+            _scenario_figures(outdir / k, rep.results[k], k, formats)
+    for k in SCENARIOS:
+        write_timeseries_csv(outdir / k / "timeseries.csv", rep.results[k])
+    for k, p in procs:
+        p.join()
+        if p.exitcode != 0:
+            raise RuntimeError(f"drawing the figures of scenario {k} failed (exit {p.exitcode})")
     doc = reproduction_document(rep)
     write_json(outdir / "metrics.json", doc)
     atomic_write_text(outdir / "REPORT.md", _report(rep, doc))
