@@ -134,3 +134,7 @@ def test_reproduce_metrics_identical_across_worker_counts(tmp_path, capsys, monk
     capsys.readouterr()
     for name in ("metrics.json", "REPORT.md"):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+    # figures drawn in child processes (workers 2) are the same as those drawn here (workers 1)
+    for k in xia2013.SCENARIOS:
+        for f in ("fig4.svg", "fig7.svg", "track.svg", "diagnostics_proposed.svg", "timeseries.csv"):
+            assert (outs[0] / k / f).read_bytes() == (outs[1] / k / f).read_bytes(), f"{k}/{f}"
