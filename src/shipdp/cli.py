@@ -193,7 +193,8 @@ def montecarlo(
     try:
         outdir = io.prepare_output_dir(out, force=force, allow=lambda d: mc.sweep_in_progress(d, identity))
     except io.OutputDirError as err:
-        _fail(f"{err} (an unfinished sweep of the same scenario, seed, runs and chunk size is resumed)")
+        hint = " (only an unfinished sweep of the same scenario, seed, runs and chunk size is resumed)"
+        _fail(f"{err}{hint if 'is not empty' in str(err) else ''}")
     if dask_scheduler:
         try:
             import dask.distributed  # noqa: F401
