@@ -47,7 +47,6 @@ def _workload(case: BenchCase):
     from .experiments.xia2013 import load_paper_scenario
     from .experiments.montecarlo import draw_plants
     from .scenario import build_runtime, parse_scenario, scenario_dict
-    from .simulate import SimulationSettings
 
     doc = scenario_dict(load_paper_scenario("as-published"))
     doc["controller"] = [dict(CONTROLLER)]
@@ -55,8 +54,7 @@ def _workload(case: BenchCase):
     sc = parse_scenario(doc)
     rt = build_runtime(sc)
     plant, _ = draw_plants(sc, rt.plant, case.seed, np.arange(case.offset, case.offset + case.batch))
-    settings = SimulationSettings(rt.settings.duration, rt.settings.controller_period, rt.settings.substeps)
-    return rt, plant, settings
+    return rt, plant, rt.settings
 
 
 def measure(case: BenchCase) -> dict:

@@ -19,7 +19,8 @@ import numpy as np
 from ._batch import frozen_batch3
 from .vessel import wrap_angle
 
-__all__ = ["ReferenceParams", "ReferenceState", "reference_init", "reference_step", "reference_trajectory"]
+__all__ = ["ReferenceParams", "ReferenceState", "reference_init", "reference_step", "reference_substeps",
+           "reference_trajectory", "fastest_pole", "MAX_POLE_STEP"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,10 +98,6 @@ def fastest_pole(natural_frequency, damping_ratio) -> np.ndarray:
     return w * over
 
 
-def _fastest_pole(params: ReferenceParams) -> np.ndarray:
-    return fastest_pole(params.natural_frequency, params.damping_ratio)
-
-
 def _rk4(params: ReferenceParams, p, v, a, tg, h):
     k1 = (v, a, _jerk(params, tg, p, v, a))
     p2, v2, a2 = p + 0.5 * h * k1[0], v + 0.5 * h * k1[1], a + 0.5 * h * k1[2]
@@ -121,7 +118,25 @@ def _rk4(params: ReferenceParams, p, v, a, tg, h):
     return pn, vn, an
 
 
-def reference_step(params: ReferenceParams, state: ReferenceState, dt: float) -> ReferenceState:
+def reference_substeps(params: ReferenceParams, dt: float) -> np.ndarray:
+    """RK4 sub-steps per axis and vessel for a step of ``dt`` (s): ``ceil(|pole| dt / 0.5)``, at least 1.
+
+    Raises
+    ------
+    ValueError
+        If an axis would need more than 1000 sub-steps (natural frequency far
+        too high for the controller period).
+    """
+    nsub = np.maximum(np.ceil(fastest_pole(params.natural_frequency, params.damping_ratio) * dt / _POLE_STEP), 1.0)
+    if not np.all(np.isfinite(nsub)) or nsub.max() > _MAX_SUBSTEPS:
+        w = float(np.max(params.natural_frequency))
+        raise ValueError(f"reference model: natural_frequency {w:.4g} rad/s is too high for a step of {dt:g} s "
+                         f"(needs |pole| * dt <= {MAX_POLE_STEP:g})")
+    return nsub
+
+
+def reference_step(params: ReferenceParams, state: ReferenceState, dt: float,
+                   substeps: np.ndarray | None = None) -> ReferenceState:
     """Advance the reference model by ``dt`` (s) with RK4.
 
     One RK4 step when every pole satisfies ``|pole| dt <= 0.5`` (the usual
@@ -132,22 +147,20 @@ def reference_step(params: ReferenceParams, state: ReferenceState, dt: float) ->
     ``max_velocity``; where it is clipped, an acceleration pushing further
     out is zeroed.
 
+    ``substeps`` is :func:`reference_substeps` of ``(params, dt)``; a caller
+    stepping many times passes it once computed, else it is computed here.
+
     Raises
     ------
     ValueError
-        If an axis would need more than 1000 sub-steps (natural frequency far
-        too high for the controller period).
+        As :func:`reference_substeps`.
     """
     p, v, a, tg = state
-    nsub = np.maximum(np.ceil(_fastest_pole(params) * dt / _POLE_STEP), 1.0)
-    nmax = int(nsub.max()) if np.all(np.isfinite(nsub)) else _MAX_SUBSTEPS + 1
+    nsub = reference_substeps(params, dt) if substeps is None else substeps
+    nmax = int(nsub.max())
     if nmax == 1:
         pn, vn, an = _rk4(params, p, v, a, tg, dt)
         return ReferenceState(pn, vn, an, tg)
-    if nmax > _MAX_SUBSTEPS:
-        w = float(np.max(params.natural_frequency))
-        raise ValueError(f"reference model: natural_frequency {w:.4g} rad/s is too high for a step of {dt:g} s "
-                         f"(needs |pole| * dt <= {MAX_POLE_STEP:g})")
     h = dt / nsub
     for j in range(nmax):
         pn, vn, an = _rk4(params, p, v, a, tg, h)
@@ -159,8 +172,9 @@ def reference_step(params: ReferenceParams, state: ReferenceState, dt: float) ->
 def reference_trajectory(params: ReferenceParams, eta0: np.ndarray, dt: float, steps: int) -> ReferenceState:
     """Reference sampled at ``k dt`` for ``k = 0..steps``; each field (N, steps + 1, 3)."""
     s = reference_init(params, eta0)
+    nsub = reference_substeps(params, dt)
     out = [s]
     for _ in range(steps):
-        s = reference_step(params, s, dt)
+        s = reference_step(params, s, dt, nsub)
         out.append(s)
     return ReferenceState(*(np.stack([getattr(o, f) for o in out], axis=1) for f in ReferenceState._fields))

@@ -22,7 +22,7 @@ from .actuator import ActuatorParams, actuator_output
 from .controllers.base import ControllerContext, Measurement, Reference
 from .environment import EnvironmentParams, deterministic_bias, gauss_markov_initial, gauss_markov_step
 from .metrics import Metrics, MetricsAccumulator
-from .reference import ReferenceParams, ReferenceState, reference_init, reference_step
+from .reference import ReferenceParams, ReferenceState, reference_init, reference_step, reference_substeps
 from .vessel import VesselParams, vessel_derivative
 
 __all__ = ["Plant", "SimulationSettings", "SimulationResult", "SimulationDiverged", "simulate",
@@ -210,6 +210,7 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
     nr = 1 if shared_ref else n
     ref_params = _broadcast_reference(reference, nr)
     ref_state = reference_init(ref_params, x[:nr, :3])
+    ref_substeps = reference_substeps(ref_params, dt)  # once: it depends on the parameters only
 
     def _full(ref_state):
         if not shared_ref:
@@ -320,7 +321,7 @@ def simulate(plant: Plant, controller, reference: ReferenceParams, settings: Sim
                     gm_pos = 0
                 b_gm = gauss_markov_step(env, b_gm, dt, gm_buf[gm_pos])
                 gm_pos += 1
-            ref_state = reference_step(ref_params, ref_state, dt)
+            ref_state = reference_step(ref_params, ref_state, dt, ref_substeps)
             if progress is not None and (k % report_every == 0):
                 progress(k, kmax)
 
