@@ -414,6 +414,34 @@ class ThrustStatistics:
                                             tally.short + ~a.last.attainable.astype(bool), tally.variation + step,
                                             a.thrust)
 
+    def apply_many(self, tally: _ThrustTally, transition, state, block) -> _ThrustTally:
+        """The block form (:class:`~shipdp.sim.fused.ActuationBlock`): :meth:`apply` at the start of the periods
+        ``state.k .. state.k + K - 1`` run compiled, where the actuation of period ``state.k + i`` is the block's
+        row ``i``; the same tally, summed in the same order."""
+        _, _, tally = self.apply(tally, transition, state, None)  # period state.k reads the state it starts from
+        k0, dt = state.k, transition.dt
+        # period k0 + 1 + i reads row i; it counts from the first period starting at or after `start`
+        rows = [i for i in range(block.thrust.shape[0] - 1) if (k0 + i) * dt >= self.start - 1e-9]
+        if not rows:
+            return tally
+        first = rows[0]
+        thrust = block.thrust[first:-1]
+        if tally.last is None:  # the first period counted only keeps its thrusts
+            tally, thrust = tally._replace(last=thrust[0]), thrust[1:]
+            first += 1
+        if not len(thrust):
+            return tally
+        top, bottom, reverses, full = self._limits(transition.actuation.params)
+        cmd = block.thrust_cmd[first:-1]
+        sat = ((cmd >= top) | (reverses & (cmd <= bottom))).any(axis=2)
+        assert tally.last is not None  # set above when it was not
+        prev = np.concatenate([tally.last[None], thrust[:-1]])
+        step = (np.abs(thrust - prev) / full).sum(axis=2)
+        # the sums of apply, period by period: counts exact in any order, the variation accumulated in turn
+        variation = np.add.accumulate(np.concatenate([tally.variation[None], step]), axis=0)[-1]
+        return _ThrustTally(tally.periods + len(thrust), tally.saturated + sat.sum(axis=0),
+                            tally.short + (~block.attainable[first:-1]).sum(axis=0), variation, thrust[-1])
+
     def _limits(self, p) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The thresholds of a saturated command, whether each thruster reverses and its maximum thrust, of the
         thrusters ``p``; kept for the last ``p`` seen (every period reads them)."""

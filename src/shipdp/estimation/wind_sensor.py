@@ -28,6 +28,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import _accel
+
 __all__ = ["WindReading", "WindSensor", "WindSensorParams"]
 
 
@@ -64,6 +66,32 @@ class WindSensorParams:
 
 
 
+if _accel.HAVE_NUMBA:
+    import numba
+
+    @numba.njit(cache=True, error_model="numpy")
+    def _wind_reading(speed, direction, noise, state, filtered, speed_std, direction_std, a):  # pragma: no cover
+        """:meth:`WindSensor.step` for N vessels: the filtered vector (N, 2), the speed (N,) and direction (N,);
+        ``state`` is read only when ``filtered``. One kernel for the loop and the compiled periods
+        (:mod:`shipdp.sim.fused`), so both give the same bytes."""
+        n = noise.shape[0]
+        w = np.empty((n, 2))
+        sp = np.empty(n)
+        dr = np.empty(n)
+        for i in range(n):
+            s = speed[i] + speed_std * noise[i, 0]
+            s = s if s > 0.0 or s != s else 0.0  # np.maximum(., 0): NaN passes
+            b = direction[i] + direction_std * noise[i, 1]
+            w0, w1 = s * np.cos(b), s * np.sin(b)
+            if filtered:
+                w0 = a * state[i, 0] + (1.0 - a) * w0
+                w1 = a * state[i, 1] + (1.0 - a) * w1
+            w[i, 0], w[i, 1] = w0, w1
+            sp[i] = np.hypot(w0, w1)
+            dr[i] = np.arctan2(w1, w0)
+        return w, sp, dr
+
+
 class WindSensor:
     """The wind sensor of the module docstring: ``step(state, dt, speed, direction, noise) -> (reading, state)``,
     the state the filtered wind vector (N, 2) m/s (None before the first reading)."""
@@ -79,11 +107,19 @@ class WindSensor:
         """The reading at a sample from the true wind ``speed`` (N,) m/s and ``direction`` (N,) rad, with
         standard normals ``noise`` (N, 2); ``dt`` (s) since the last reading."""
         p = self.params
+        filtered = state is not None and p.time_constant > 0
+        a = math.exp(-dt / p.time_constant) if filtered else 0.0
+        if _accel.enabled():
+            w, sp, dr = _wind_reading(np.ascontiguousarray(speed, dtype=float),
+                                      np.ascontiguousarray(direction, dtype=float),
+                                      np.ascontiguousarray(noise, dtype=float),
+                                      state if filtered else np.zeros((0, 2)), filtered, float(p.speed_noise_std),
+                                      float(p.direction_noise_std), a)
+            return WindReading(sp, dr), w
         s = np.maximum(speed + p.speed_noise_std * noise[:, 0], 0.0)
         b = direction + p.direction_noise_std * noise[:, 1]
         w = np.empty((s.shape[0], 2))  # the vector's two columns (np.stack costs more than the arithmetic)
         w[:, 0], w[:, 1] = s * np.cos(b), s * np.sin(b)
-        if state is not None and p.time_constant > 0:
-            a = math.exp(-dt / p.time_constant)
+        if state is not None and filtered:
             w = a * state + (1.0 - a) * w
         return WindReading(np.hypot(w[:, 0], w[:, 1]), np.arctan2(w[:, 1], w[:, 0])), w

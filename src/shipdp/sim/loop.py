@@ -102,12 +102,12 @@ def simulate(plant: Plant, controller: Any, reference: ReferenceParams, settings
     diagnose = controller.diagnostics if isinstance(controller, HasDiagnostics) else None
     rec, acc, mon = Recorder(save, n, kmax), MetricsAccumulator(n, tr.limit, dt), DivergenceMonitor(n)
     # the common case runs whole blocks of periods in one compiled call, the same bytes as below (sim/fused.py)
-    fused = FusedPeriods.of(tr, controller, rec.every) if allocating is None and diagnose is None else None
+    fused = FusedPeriods.of(tr, controller) if allocating is None and diagnose is None else None
     every, stop, k = max(kmax // 100, 1), None, 0
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         while k <= kmax:
             if fused is not None and not mon.any_diverged:
-                k, state, cstate = fused.run(k, kmax, state, cstate, refs, acc, sk)
+                k, state, cstate = fused.run(k, kmax, state, cstate, refs, acc, sk, rec)
                 if progress is not None:
                     progress(k, kmax)
             t, ref, x, meas, sensed = k * dt, refs.at(k), state.x, state.measurement, state.sensed

@@ -53,6 +53,20 @@ class Recorder:
             buf[:, self._next] = v
         self._next += 1
 
+    def record_many(self, ks: np.ndarray, signals: dict[str, np.ndarray]) -> None:
+        """:meth:`record` of the samples ``ks`` (K,), the next K due, with ``signals[name][j]`` (K, N, d) those of
+        sample ``ks[j]`` (a compiled loop's block)."""
+        s, j = len(ks), self._next
+        if not np.array_equal(self.index[j:j + s], ks):
+            raise ValueError(f"record_many: samples {list(ks)[:3]}... are not the next ones due")
+        for name, v in signals.items():
+            v = v.reshape(s, self._n, -1)
+            buf = self.buffers.get(name)
+            if buf is None:
+                buf = self.buffers[name] = np.full((self._n, self.index.shape[0], v.shape[2]), np.nan)
+            buf[:, j:j + s] = v.transpose(1, 0, 2)
+        self._next += s
+
     def series(self, stop: int | None = None) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Saved sample indices and buffers, cut before sample ``stop`` if given."""
         keep = self.index < stop if stop is not None else slice(None)

@@ -117,6 +117,12 @@ class PeriodHook(Protocol):
     every period with the state at ``t = state.k * transition.dt`` and the controller's command (N, 3). It may
     return a changed command (a thruster lost) or state (a changed actuation state); it must not change its
     inputs in place.
+
+    A hook that only looks (changes neither command nor state) may also have a block form, which lets the
+    compiled periods (:mod:`shipdp.sim.fused`) run with it: ``apply_many(hook_state, transition, state,
+    block) -> hook_state``, the same as ``apply`` at the start of the periods ``state.k .. state.k + K - 1``
+    with the actuation of period ``state.k + i`` given by row ``i`` of ``block``
+    (:class:`~shipdp.sim.fused.ActuationBlock`).
     """
 
     def init(self, transition: Transition, n: int) -> Any: ...
