@@ -158,3 +158,20 @@ def test_the_open_simulation_platform_closes_the_loop(sea, tmp_path):
     err = np.abs(eta - res.eta[0, 1:]).max(axis=0)
     assert np.all(err[:2] < 0.05 * travel), (err, travel)  # within 5 % of the travel over the run
     assert err[2] < 0.05 * max(np.ptp(res.eta[0, :, 2]), 1e-4)
+
+
+def test_an_fmu_is_the_same_bytes_each_build_and_its_guid_names_its_content(sea, tmp_path):
+    import zipfile
+
+    p, d, _, vessel, controller = sea
+    again = _export(tmp_path, p, "vessel")
+    assert again.read_bytes() == vessel.read_bytes()
+    guids = {read_model_description(str(f)).guid for f in (vessel, controller)}
+    assert len(guids) == 2  # two parts, two guids
+    d2 = {**d, "simulation": {**d["simulation"], "seed": d["simulation"]["seed"] + 1}}
+    p2 = tmp_path / "other.toml"
+    p2.write_text(to_toml(d2))
+    assert read_model_description(str(_export(tmp_path / "..", p2, "vessel"))).guid not in guids
+    with zipfile.ZipFile(vessel) as z:
+        assert {i.date_time for i in z.infolist()} == {(1980, 1, 1, 0, 0, 0)}
+        assert b"generationDateAndTime" not in z.read("modelDescription.xml")

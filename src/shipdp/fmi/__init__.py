@@ -20,12 +20,22 @@ Variables (all ``Real``, SI):
 
 The communication step must be a whole number of the scenario's
 ``controller_period``. See ``docs/fmi.md`` for connecting them to other FMUs.
+
+An FMU is reproducible: the same scenario, part and controller give the same
+bytes (with the same shipdp and pythonfmu). Its ``guid`` is derived from what
+it contains (a name-based UUID, RFC 4122 version 5), its optional
+``generationDateAndTime`` is left out (FMI 2.0, section 2.2.1), and its zip
+entries carry one fixed time stamp and mode.
 """
 
 from __future__ import annotations
 
+import hashlib
+import re
 import shutil
 import tempfile
+import uuid
+import zipfile
 from pathlib import Path
 
 from ..errors import BadInputError
@@ -65,8 +75,34 @@ def build_fmu(sc, part: str, dest: Path, *, controller: str | None = None) -> Pa
         built = FmuBuilder.build_FMU(script, dest=t / "build", project_files=[t / "scenario.toml",
                                                                              t / "controller.txt"])
         with atomic_path(dest) as target:
-            shutil.copyfile(built, target)
+            _repack(Path(built), Path(target))
     return dest
+
+
+#: The time stamp of every zip entry of an FMU (the earliest a zip can hold), so that builds are reproducible.
+_ZIP_TIME = (1980, 1, 1, 0, 0, 0)
+
+
+def _repack(built: Path, target: Path) -> None:
+    """Copy the FMU zip ``built`` to ``target`` reproducibly (module docstring): the entries in name order with
+    one time stamp and mode, the model description's ``guid`` from the content, no generation time."""
+    with zipfile.ZipFile(built) as src:
+        entries = {name: src.read(name) for name in sorted(src.namelist()) if not name.endswith("/")}
+    md = entries["modelDescription.xml"].decode("utf-8")
+    md = re.sub(r'\s+generationDateAndTime="[^"]*"', "", md)
+    digest = hashlib.sha256()
+    for name, data in entries.items():
+        if name != "modelDescription.xml":
+            digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    digest.update(re.sub(r'guid="[^"]*"', "", md).encode())
+    guid = uuid.uuid5(uuid.NAMESPACE_URL, "urn:shipdp:fmu:" + digest.hexdigest())
+    entries["modelDescription.xml"] = re.sub(r'guid="[^"]*"', f'guid="{guid}"', md, count=1).encode("utf-8")
+    with zipfile.ZipFile(target, "w") as out:
+        for name, data in entries.items():
+            info = zipfile.ZipInfo(name, date_time=_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
+            out.writestr(info, data)
 
 
 def __getattr__(name: str) -> object:  # a name that moved to shipdp.commands: warns, for one release
