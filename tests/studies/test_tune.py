@@ -87,6 +87,20 @@ def test_finds_the_known_optimum_bandwidth_of_a_linear_plant():
     assert at_bounds(res) == []
 
 
+
+def test_cma_draws_from_the_seeded_stream_and_leaves_numpy_global_state_alone():
+    sc = parse_scenario(LINEAR)
+    np.random.seed(12345)
+    before = np.random.get_state()
+    a, _ = tune_controller(sc, 0, budget=24, draws=1, seed=3)
+    after = np.random.get_state()
+    assert before[0] == after[0] and np.array_equal(before[1], after[1]) and before[2:] == after[2:]
+    np.random.seed(999)  # another global state: the same tuning
+    b, _ = tune_controller(sc, 0, budget=24, draws=1, seed=3)
+    assert a.best_options == b.best_options and a.generations == b.generations
+    c, _ = tune_controller(sc, 0, budget=24, draws=1, seed=4)  # another seed: other samples
+    assert [g["median"] for g in c.generations] != [g["median"] for g in a.generations]
+
 def test_an_optimum_beyond_the_range_is_reported_at_the_bound():
     opt = scipy.optimize.minimize_scalar(reference_cost, bounds=(0.02, 1.0), method="bounded")
     hi = 0.5 * opt.x  # the range stops below the optimum

@@ -486,15 +486,25 @@ class TuneResult:
     best_training_cost: float
     evaluations: int
     vessel_runs: int
-    cma_seed: int
+    sampler: str
     initial_step: float
     start_u: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
-def cma_seed(seed: int) -> int:
-    """CMA-ES's own seed (a positive int32) from the tuning seed, stream :data:`OPTIMIZER_STREAM`;
-    0 would mean 'from the clock'."""
-    return int(stream_rng(seed, OPTIMIZER_STREAM, 0).integers(1, 2**31 - 1))
+def cma_sampler(seed: int) -> Callable[[int, int], np.ndarray]:
+    """CMA-ES's standard normal samples, ``randn(lam, n) -> (lam, n)``, from the seeded stream
+    :data:`OPTIMIZER_STREAM` of the tuning seed: cma's ``randn`` option, so that cma neither reads nor
+    seeds NumPy's global random state (with its own ``seed`` option it would seed it)."""
+    rng = stream_rng(seed, OPTIMIZER_STREAM, 0)
+
+    def randn(lam: int, n: int) -> np.ndarray:
+        return rng.standard_normal((int(lam), int(n)))
+    return randn
+
+
+def sampler_text(seed: int) -> str:
+    """Where :func:`cma_sampler`'s draws come from, for the record."""
+    return f"numpy Generator PCG64(SeedSequence({int(seed)}, spawn_key=({OPTIMIZER_STREAM}, 0))), standard normal"
 
 
 def tune_controller(sc: Scenario, index: int, *, budget: int, draws: int, seed: int,
@@ -523,8 +533,8 @@ def tune_controller(sc: Scenario, index: int, *, budget: int, draws: int, seed: 
     pop = int(min(tune.population, budget))
     gens = max(budget // pop, 1)
     x0 = space.start()
-    cseed = cma_seed(seed)
-    opts = {"popsize": pop, "bounds": [0.0, 1.0], "seed": cseed, "verbose": -9, "maxiter": gens,
+    opts = {"popsize": pop, "bounds": [0.0, 1.0], "seed": math.nan, "randn": cma_sampler(seed), "verbose": -9,
+            "maxiter": gens,
             "tolfun": 0.0, "tolx": 0.0, "tolfunhist": 0.0, "tolstagnation": 10**9, "tolflatfitness": 10**9,
             "CMA_stds": None, "maxstd": math.inf}  # the default maxstd breaks a 1-D search in cma 4.x
     es = cma.CMAEvolutionStrategy(list(x0), tune.initial_step, opts)
@@ -544,5 +554,5 @@ def tune_controller(sc: Scenario, index: int, *, budget: int, draws: int, seed: 
         if progress is not None:
             progress(g + 1, gens, best_cost)
     res = TuneResult(space, cost, int(seed), int(draws), pop, history, best_u, space.options_of(best_u), best_cost,
-                     gens * pop, ev.vessel_runs, cseed, float(tune.initial_step), x0)
+                     gens * pop, ev.vessel_runs, sampler_text(seed), float(tune.initial_step), x0)
     return res, ev

@@ -121,7 +121,7 @@ def outcome_document(out: TuneOutcome) -> dict:
         "cost": r.cost.describe(),
         "optimizer": {"method": "CMA-ES", "package": f"cma {cma.__version__}", "population": r.population,
                       "generations": len(r.generations), "evaluations": r.evaluations,
-                      "vessel_runs": r.vessel_runs, "initial_step": r.initial_step, "cma_seed": r.cma_seed,
+                      "vessel_runs": r.vessel_runs, "initial_step": r.initial_step, "samples": r.sampler,
                       "search": [d.describe() for d in r.space.dims],
                       "start": r.space.options_of(r.start_u)},
         "draws": {
