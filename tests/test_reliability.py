@@ -452,6 +452,7 @@ def test_thrusters_that_give_no_force_are_refused_by_check(tmp_path, capsys, thr
     assert main(["check", str(p)]) == 2
     err = _one_error_line(capsys)
     assert "thruster: the thrusters' largest pure" in err and "hull's scale" in err
+    assert " -0 " not in err  # a force of no size is written 0, not -0
     out = tmp_path / "o"
     assert main(["simulate", str(p), "--out", str(out)]) == 2
     _one_error_line(capsys)

@@ -326,7 +326,7 @@ def check_attainable(entries: list[ThrusterEntry], mass: np.ndarray) -> None:
     scale = np.array([m[0, 0] * GRAVITY, m[1, 1] * GRAVITY, m[0, 0] * GRAVITY * radius])
     for axis, (what, unit) in enumerate((("surge force", "N"), ("sway force", "N"), ("yaw moment", "N m"))):
         if not lim[axis] >= ATTAINABLE_FRACTION * scale[axis]:
-            got = max(float(lim[axis]), 0.0)
+            got = max(float(lim[axis]), 0.0) + 0.0  # + 0.0: no "-0 N"
             raise ValueError(f"thruster: the thrusters' largest pure {what} (in its weaker direction) is "
                              f"{got:.3g} {unit}, below {ATTAINABLE_FRACTION:g} of the hull's scale "
                              f"({scale[axis]:.3g} {unit}); they cannot hold this vessel")
