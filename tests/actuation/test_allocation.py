@@ -8,7 +8,7 @@ from scipy.optimize import lsq_linear, minimize
 
 from shipdp import _accel
 from shipdp.actuation import allocation as al
-from shipdp.actuation.allocation import PseudoInverseAllocation, QPAllocation, box_qp, turn_bounds
+from shipdp.actuation.allocation import AllocationState, PseudoInverseAllocation, QPAllocation, box_qp, turn_bounds
 from shipdp.actuation.thrusters import ThrusterParams, attainable_limits, configuration_matrix
 
 L = 76.2
@@ -180,3 +180,104 @@ def test_compiled_sequential_qp_equals_the_numpy_path(monkeypatch):
         assert np.allclose(c.thrust, q.thrust, rtol=0, atol=1e-6 * 3e5)
         assert np.allclose(c.angle, q.angle, rtol=0, atol=1e-7)     # round-off of a different summation order
         assert np.array_equal(c.attainable, q.attainable)
+
+
+def _objective(p, lim, q_s, q_a, angle0, fs, turn, tau):
+    """The residuals of the allocation problem in the module docstring's per-unit form, written out here
+    (the layout's weights are equal, so the unit weights are 1)."""
+    ang = angle0.copy()
+    ang[:2] += turn
+    s = np.maximum(p.max_thrust[0], -p.min_thrust[0])
+    t = configuration_matrix(p.take(0), ang[None])[0]
+    res = (tau - t @ (fs * s)) / lim
+    return np.concatenate([fs, np.sqrt(q_a) * turn, np.sqrt(q_s) * res])
+
+
+@pytest.mark.parametrize("slack_weight", [1.0e8, 1.0e4])
+def test_converged_sequential_qp_is_the_optimum_of_an_independent_nonlinear_solve(slack_weight):
+    """The SQP, run until its stop rule, against scipy's bounded least squares (trust-region reflective) on
+    the same nonlinear problem: thrusts and angles, weights, ranges and turn bounds, from the same start."""
+    from scipy.optimize import least_squares
+
+    n, dt = 30, 0.5
+    p = azimuth_layout(n)
+    lim = attainable_limits(p)
+    rng = np.random.default_rng(21)
+    tau = rng.normal(size=(n, 3)) * lim * rng.choice([0.3, 0.8, 2.0], (n, 1))     # attainable and beyond
+    alloc = QPAllocation(p, lim, slack_weight=slack_weight, iterations=60)
+    st = alloc.init(n)._replace(thrust=rng.uniform(0.05, 0.6, (n, 3)) * p.max_thrust,
+                                angle=p.angle + rng.uniform(-0.5, 0.5, (n, 3)) * [1, 1, 0])
+    thrust, angle, _, iters = alloc._solve(st, tau, dt)
+    # the rule stops nearly every vessel; the undamped iteration can cycle between two angles of a
+    # saturated azimuth when the demand is far beyond reach (then the cap ends it)
+    stopped = np.flatnonzero(iters < 60)
+    assert stopped.size >= 0.9 * n
+    lo_t, hi_t = turn_bounds(p, st.angle, dt)
+    s = np.maximum(p.max_thrust, -p.min_thrust)
+    for i in stopped:
+        pi = p.take(i)
+        def fun(z, i=i, pi=pi):
+            return _objective(pi, lim[i], slack_weight, alloc.turn_weight, st.angle[i], z[:3], z[3:], tau[i])
+        lo = np.concatenate([p.min_thrust[i] / s[i], lo_t[i, :2]])
+        hi = np.concatenate([p.max_thrust[i] / s[i], hi_t[i, :2]])
+        z0 = np.clip(np.concatenate([st.thrust[i] / s[i], [0.0, 0.0]]), lo, hi)
+        ref = least_squares(fun, z0, bounds=(lo, hi), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        ours = np.concatenate([thrust[i] / s[i], angle[i, :2] - st.angle[i, :2]])
+        # an idle azimuth is linearised at 10 % thrust by design, so that it can turn: where it points then
+        # costs only the small turn term, which the comparison leaves out (its angle and its turn cost)
+        busy = np.concatenate([[True] * 3, thrust[i, :2] > 0.01 * p.max_thrust[i, :2]])
+        keep = np.concatenate([busy, [True] * 3])
+        j_ours, j_ref = 0.5 * np.sum(fun(ours)[keep] ** 2), 0.5 * np.sum(fun(ref.x)[keep] ** 2)
+        assert j_ours <= j_ref * (1 + 1e-7) + 1e-12                   # no worse than the reference optimum
+        assert np.allclose(ours[busy], ref.x[busy], rtol=0, atol=1e-4)
+
+
+def _sqp_case(n, seed):
+    sectors = np.full((3, 1, 2), np.nan)
+    sectors[0, 0] = np.radians([60.0, 120.0])
+    p = azimuth_layout(n, sectors)
+    lim = attainable_limits(p)
+    rng = np.random.default_rng(seed)
+    alloc = QPAllocation(p, lim, iterations=8)
+    st = alloc.init(n)._replace(thrust=rng.uniform(0.0, 0.6, (n, 3)) * p.max_thrust,
+                                angle=p.angle + rng.uniform(-1.0, 1.0, (n, 3)) * [1, 1, 0])
+    return alloc, st, rng.normal(size=(n, 3)) * lim * rng.choice([0.2, 0.7, 2.0], (n, 1))
+
+
+def test_both_paths_stop_each_vessel_after_the_same_iterations(monkeypatch):
+    alloc, st, tau = _sqp_case(60, 12)
+    compiled = alloc._solve(st, tau, 0.2)
+    monkeypatch.setattr(al._accel, "enabled", lambda: False)
+    plain = alloc._solve(st, tau, 0.2)
+    assert np.array_equal(compiled[3], plain[3])
+    assert 1 < compiled[3].min() and compiled[3].min() < compiled[3].max() <= 8    # the rule stops some early
+    assert np.allclose(compiled[0], plain[0], rtol=0, atol=1e-6 * 3e5)
+    assert np.allclose(compiled[1], plain[1], rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_a_vessel_allocates_the_same_bits_alone_as_in_a_batch(compiled, monkeypatch):
+    if not compiled:
+        monkeypatch.setattr(al._accel, "enabled", lambda: False)
+    alloc, st, tau = _sqp_case(25, 13)
+    whole = alloc._solve(st, tau, 0.2)
+    for i in (0, 7, 24):
+        one = QPAllocation(alloc.params.take(i), alloc.scale[i:i + 1], iterations=8)
+        sub = AllocationState(st.angle[i:i + 1], st.thrust[i:i + 1], st.active[i:i + 1])
+        alone = one._solve(sub, tau[i:i + 1], 0.2)
+        for w, a in zip(whole, alone):
+            assert np.array_equal(w[i:i + 1], a)
+
+
+@pytest.mark.skipif(not _accel.HAVE_NUMBA, reason="compiled helpers")
+def test_turn_trigonometry_and_angle_modulo_equal_numpy_to_round_off():
+    from shipdp.actuation.allocation import _cos_sin_turn
+    from shipdp.actuation.system import _mod_two_pi
+
+    for t in np.concatenate([np.linspace(-0.25, 0.25, 2001), [-3.0, -0.2500001, 0.2500001, 1.0, 7.0]]):
+        c, s = _cos_sin_turn(t)
+        assert abs(c - np.cos(t)) <= 2.3e-16 and abs(s - np.sin(t)) <= 2.3e-16
+    for a in np.concatenate([np.linspace(-20.0, 20.0, 4001), [0.0, -1e-300, 2 * np.pi]]):
+        r = _mod_two_pi(a)
+        assert 0.0 <= r <= 2 * np.pi
+        assert abs(r - np.mod(a, 2 * np.pi)) <= 1e-14 or abs(abs(r - np.mod(a, 2 * np.pi)) - 2 * np.pi) <= 1e-14

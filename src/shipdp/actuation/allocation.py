@@ -20,8 +20,12 @@ Two methods share one interface, ``init(n) -> state`` and
   the force error (``q_s``, ``slack_weight``), so that an unattainable demand
   gives the nearest attainable force in that weighted sense. ``T(alpha)`` is
   linearised about the current angles and the problem re-solved about the new
-  iterate (a few sequential-QP iterations when there are azimuths; exact in
-  one without). Each QP has only box constraints once the slack is
+  iterate (a few sequential-QP iterations when there are azimuths, warm-started
+  from the previous period, as Johansen, Fossen and Berge 2004 do; exact in one
+  without). A vessel stops iterating after the first iteration that leaves its
+  azimuths' angles where they were linearised (to ``SQP_ANGLE_TOL``): the model
+  is then exact at the iterate, and the thrusts are the optimum at those
+  angles; ``iterations`` caps it. Each QP has only box constraints once the slack is
   eliminated, and is solved by a primal active-set method for bounds,
   warm-started from the previous period's active set and solution, per
   vessel in a compiled loop (numba).
@@ -44,6 +48,17 @@ __all__ = ["Allocation", "AllocationState", "PseudoInverseAllocation", "QPAlloca
 
 #: An allocated force within this fraction of the per-axis limits of the demand counts as attained.
 ATTAIN_TOL = 1.0e-3
+
+#: The sequential QP of a vessel stops after the first iteration that moves no azimuth by more than this
+#: (rad) from the angles it was linearised about (``QPAllocation.iterations`` stays the cap). At unmoved
+#: angles the force model ``T(alpha) f`` is exact (linear in ``f``), so that iteration's thrusts are the
+#: exact optimum at those angles; the next iteration would differ only in the thrust ``f`` that scales
+#: the turn columns ``dT/dalpha f``.
+SQP_ANGLE_TOL = 1.0e-9
+
+# Horner coefficients of the Taylor series of cos and sin (1/(n (n - 1)), n even for cos, odd for sin)
+_C2, _C4, _C6, _C8, _C10, _C12, _C14 = (1.0 / 2, 1.0 / 12, 1.0 / 30, 1.0 / 56, 1.0 / 90, 1.0 / 132, 1.0 / 182)
+_S3, _S5, _S7, _S9, _S11, _S13 = (1.0 / 6, 1.0 / 20, 1.0 / 42, 1.0 / 72, 1.0 / 110, 1.0 / 156)
 
 
 class Allocation(NamedTuple):
@@ -326,80 +341,124 @@ if _accel.HAVE_NUMBA:
             x_out[v] = x
             act_out[v] = act
 
+    # numba's on-disk cache of a kernel is keyed on its own file: the kernels of actuation/system.py and
+    # sim/fused.py's _run compile these in, so after changing one here touch those files too (else a stale
+    # compiled caller is loaded)
+    @numba.njit(cache=True)
+    def _cos_sin_turn(t):  # pragma: no cover - compiled
+        """``cos t``, ``sin t`` of a turn ``t`` (rad): their Taylor series to ``t^14`` (truncation below 1e-21)
+        for ``|t| <= 0.25`` rad, a turn per period at a finite rate (a fifth of libm's cost), libm beyond."""
+        if abs(t) > 0.25:
+            return np.cos(t), np.sin(t)
+        t2 = t * t
+        c = 1.0 - t2 * _C2 * (1.0 - t2 * _C4 * (1.0 - t2 * _C6 * (1.0 - t2 * _C8 * (1.0 - t2 * _C10 * (
+            1.0 - t2 * _C12 * (1.0 - t2 * _C14))))))
+        s = t * (1.0 - t2 * _S3 * (1.0 - t2 * _S5 * (1.0 - t2 * _S7 * (1.0 - t2 * _S9 * (1.0 - t2 * _S11 * (
+            1.0 - t2 * _S13))))))
+        return c, s
+
     @numba.njit(cache=True, error_model="numpy")
     def _sqp_one(v, px, py, s, fmax, weight, az, turn_weight, q, scale, tau, angle0, thrust0, lo, hi, act,
-                 iterations, maxit, a, h, g, x, ang, thr, b, work, free):  # pragma: no cover - compiled
-        """The sequential QP of :meth:`QPAllocation.allocate` for vessel ``v``: the thrusts ``thr`` (not
-        yet clipped) and angles ``ang`` (m,), and the active set ``act``; ``lo``, ``hi`` (k,) its bounds,
-        the rest work space."""
+                 iterations, maxit, a, h, g, x, ang, thr, prev, trig, work, free):  # pragma: no cover - compiled
+        """The sequential QP of :meth:`QPAllocation.allocate` for vessel ``v``.
+
+        Leaves the thrusts ``thr`` (not yet clipped) and angles ``ang`` (m,), the active set ``act``,
+        and in ``trig[2]``, ``trig[3]`` the cosines and sines of ``ang`` (``trig[0]``, ``trig[1]``: of
+        ``angle0``); ``lo``, ``hi`` (k,) are its bounds, the rest work space. Stops after the first
+        iteration that leaves every azimuth's angle within :data:`SQP_ANGLE_TOL` of the angle it was
+        linearised about, or after ``iterations``; returns the number of iterations done.
+
+        The trigonometry is done once per period: ``cos``/``sin`` of ``angle0``, then each iterate's by
+        rotating them through its turn (:func:`_cos_sin_turn`), the same numbers to round-off.
+        """
         m = s.shape[1]
         na = az.shape[0]
         k = m + na
+        il0, il1, il2 = 1.0 / scale[v, 0], 1.0 / scale[v, 1], 1.0 / scale[v, 2]
         for j in range(m):
             x[j] = min(max(thrust0[v, j] / s[v, j], lo[j]), hi[j])
             ang[j] = angle0[v, j]
             thr[j] = thrust0[v, j]
+            c, sn = np.cos(angle0[v, j]), np.sin(angle0[v, j])
+            trig[0, j] = c
+            trig[1, j] = sn
+            trig[2, j] = c
+            trig[3, j] = sn
+            # the thrust columns per unit (A = L^-1 T(alpha) S); a fixed thruster's stays all period
+            a[0, j] = c * s[v, j] * il0
+            a[1, j] = sn * s[v, j] * il1
+            a[2, j] = (px[v, j] * sn - py[v, j] * c) * s[v, j] * il2
         for r in range(na):
             x[m + r] = 0.0
-        for _it in range(iterations):
-            for j in range(m):
-                c, sn = np.cos(ang[j]), np.sin(ang[j])
-                a[0, j] = c * s[v, j]
-                a[1, j] = sn * s[v, j]
-                a[2, j] = (px[v, j] * sn - py[v, j] * c) * s[v, j]
-            for i in range(3):
-                b[i] = tau[v, i]
+        done = 0
+        for it in range(iterations):
+            b0, b1, b2 = tau[v, 0] * il0, tau[v, 1] * il1, tau[v, 2] * il2
             for r in range(na):
                 j = az[r]
+                c, sn = trig[2, j], trig[3, j]
+                if it > 0:  # the azimuth's thrust column at the new iterate
+                    a[0, j] = c * s[v, j] * il0
+                    a[1, j] = sn * s[v, j] * il1
+                    a[2, j] = (px[v, j] * sn - py[v, j] * c) * s[v, j] * il2
+                # d T / d alpha times the thrust, linearised at 10 % thrust when idle so that it can turn
                 fl = thr[j] if thr[j] > 0.01 * fmax[v, j] else 0.1 * fmax[v, j]
-                c, sn = np.cos(ang[j]), np.sin(ang[j])
-                a[0, m + r] = -sn * fl
-                a[1, m + r] = c * fl
-                a[2, m + r] = (px[v, j] * c + py[v, j] * sn) * fl
-                for i in range(3):
-                    b[i] += a[i, m + r] * x[m + r]
-            for i in range(3):
-                b[i] /= scale[v, i]
-                for c2 in range(k):
-                    a[i, c2] /= scale[v, i]
+                d0 = -sn * fl * il0
+                d1 = c * fl * il1
+                d2 = (px[v, j] * c + py[v, j] * sn) * fl * il2
+                a[0, m + r] = d0
+                a[1, m + r] = d1
+                a[2, m + r] = d2
+                t = x[m + r]
+                b0 += d0 * t
+                b1 += d1 * t
+                b2 += d2 * t
+                prev[r] = t
             for r1 in range(k):
-                sm = 0.0
-                for i in range(3):
-                    sm += a[i, r1] * b[i]
-                g[r1] = -q * sm
+                g[r1] = -q * (a[0, r1] * b0 + a[1, r1] * b1 + a[2, r1] * b2)
                 for r2 in range(r1, k):  # symmetric: the upper triangle, mirrored
-                    sm = 0.0
-                    for i in range(3):
-                        sm += a[i, r1] * a[i, r2]
-                    h[r1, r2] = q * sm
+                    h[r1, r2] = q * (a[0, r1] * a[0, r2] + a[1, r1] * a[1, r2] + a[2, r1] * a[2, r2])
                     h[r2, r1] = h[r1, r2]
                 h[r1, r1] += weight[v, r1] if r1 < m else turn_weight
             _box_qp_one_c(h, g, lo, hi, act, x, maxit, work, free)
+            done = it + 1
             for j in range(m):
                 thr[j] = x[j] * s[v, j]
+            step = 0.0
             for r in range(na):
-                ang[az[r]] = angle0[v, az[r]] + x[m + r]
+                j = az[r]
+                t = x[m + r]
+                step = max(step, abs(t - prev[r]))
+                ang[j] = angle0[v, j] + t
+                ct, st = _cos_sin_turn(t)
+                trig[2, j] = trig[0, j] * ct - trig[1, j] * st
+                trig[3, j] = trig[1, j] * ct + trig[0, j] * st
+            if step <= SQP_ANGLE_TOL:
+                break
+        return done
 
     @numba.njit(cache=True)
     def _sqp_work(m, k):  # pragma: no cover - compiled
-        """Work space of :func:`_sqp_one` for m thrusters and k variables: a, h, g, x, ang, thr, b, work, free."""
-        return (np.empty((3, k)), np.empty((k, k)), np.empty(k), np.empty(k), np.empty(m), np.empty(m), np.empty(3),
-                np.empty((k + 1, k)), np.empty(k, np.int64))
+        """Work space of :func:`_sqp_one` for m thrusters and k variables: a, h, g, x, ang, thr, prev, trig,
+        work, free."""
+        return (np.empty((3, k)), np.empty((k, k)), np.empty(k), np.empty(k), np.empty(m), np.empty(m),
+                np.empty(max(k - m, 1)), np.empty((4, m)), np.empty((k + 1, k)), np.empty(k, np.int64))
 
     @numba.njit(cache=True)
     def _sqp_kernel(px, py, s, fmin, fmax, weight, az, turn_weight, q, scale, tau, angle0, thrust0, lo, hi, active,
-                    iterations, maxit, thrust_out, angle_out, act_out):  # pragma: no cover - compiled
+                    iterations, maxit, thrust_out, angle_out, act_out, iters_out):  # pragma: no cover - compiled
         """The sequential QP of :meth:`QPAllocation.allocate` with azimuths, one vessel at a time."""
         n, m = s.shape
-        a, h, g, x, ang, thr, b, work, free = _sqp_work(m, m + az.shape[0])
+        a, h, g, x, ang, thr, prev, trig, work, free = _sqp_work(m, m + az.shape[0])
         for v in range(n):
-            act = active[v].copy()
-            _sqp_one(v, px, py, s, fmax, weight, az, turn_weight, q, scale, tau, angle0, thrust0, lo[v], hi[v], act,
-                     iterations, maxit, a, h, g, x, ang, thr, b, work, free)
+            act = act_out[v]  # solved in place
+            for j in range(act.shape[0]):
+                act[j] = active[v, j]
+            iters_out[v] = _sqp_one(v, px, py, s, fmax, weight, az, turn_weight, q, scale, tau, angle0, thrust0,
+                                    lo[v], hi[v], act, iterations, maxit, a, h, g, x, ang, thr, prev, trig, work,
+                                    free)
             for j in range(m):
                 thrust_out[v, j] = min(max(thr[j], fmin[v, j]), fmax[v, j])
                 angle_out[v, j] = ang[j]
-            act_out[v] = act
 
 
 def box_qp(h: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray, active: np.ndarray | None = None,
@@ -489,52 +548,69 @@ class QPAllocation:
             force = np.einsum("nij,nj->ni", t_full, thrust)
             return (Allocation(thrust, state.angle, force, _attained(tau, force, self.scale)),
                     AllocationState(state.angle, thrust, active))
-        p = self.params
+        thrust, angle, active, _ = self._solve(state, tau, dt)
+        force = np.einsum("nij,nj->ni", configuration_matrix(self.params, angle), thrust)
+        return (Allocation(thrust, angle, force, _attained(tau, force, self.scale)),
+                AllocationState(angle, thrust, active))
+
+    def _solve(self, state: AllocationState, tau: np.ndarray,
+               dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The sequential QP with azimuths: thrusts (N, m) clipped to their range, angles (N, m), the
+        active set (N, k) and the iterations each vessel took (N,) int.
+
+        Each iteration linearises ``T(alpha) f`` about the iterate (Johansen, Fossen and Berge 2004,
+        section III) and solves the box QP (:func:`box_qp`); a vessel stops after the first iteration
+        that leaves its angles within :data:`SQP_ANGLE_TOL` of the iterate's, or at ``iterations``.
+        Compiled per vessel (:func:`_sqp_one`) or in NumPy over the vessels still iterating: the same
+        rule, so both give the same numbers to round-off and a vessel's result does not depend on the
+        others in its batch.
+        """
+        n = tau.shape[0]
+        p = self.params.broadcast(n)
         m, az = p.count, self._az
+        k = m + az.size
         s = np.maximum(p.max_thrust, -p.min_thrust)                         # (N, m) per-unit thrust
         lo_t, hi_t = turn_bounds(p, state.angle, dt)
         lo = np.concatenate([p.min_thrust / s, lo_t[:, az]], axis=1)
         hi = np.concatenate([p.max_thrust / s, hi_t[:, az]], axis=1)
+        scale = np.ascontiguousarray(np.broadcast_to(self.scale, (n, 3)))
+        active = state.active if state.active is not None else np.zeros((n, k), np.int8)
         if _accel.enabled():
-            n = tau.shape[0]
-            act0 = state.active if state.active is not None else np.zeros((n, m + az.size), np.int8)
-            thrust, angle, active = np.empty((n, m)), np.empty((n, m)), np.empty((n, m + az.size), np.int8)
+            thrust, angle, act = np.empty((n, m)), np.empty((n, m)), np.empty((n, k), np.int8)
+            iters = np.empty(n, np.int64)
             _sqp_kernel(p.x, p.y, s, p.min_thrust, p.max_thrust, unit_weights(p), az.astype(np.int64),
-                        self.turn_weight,
-                        self.slack_weight, np.ascontiguousarray(self.scale), np.ascontiguousarray(tau, dtype=float),
+                        self.turn_weight, self.slack_weight, scale, np.ascontiguousarray(tau, dtype=float),
                         np.ascontiguousarray(state.angle), np.ascontiguousarray(state.thrust), lo, hi,
-                        np.ascontiguousarray(act0), self.iterations, 4 * (m + az.size) + 20, thrust, angle, active)
-            force = np.einsum("nij,nj->ni", configuration_matrix(p, angle), thrust)
-            return (Allocation(thrust, angle, force, _attained(tau, force, self.scale)),
-                    AllocationState(angle, thrust, active))
-        wdiag = np.concatenate([unit_weights(p), np.full((p.batch_size, az.size), self.turn_weight)], axis=1)
-        inv_l = 1.0 / self.scale
+                        np.ascontiguousarray(active), self.iterations, 4 * k + 20, thrust, angle, act, iters)
+            return thrust, angle, act, iters
+        wdiag = np.concatenate([unit_weights(p), np.full((n, az.size), self.turn_weight)], axis=1)
+        inv_l = 1.0 / scale
         angle, thrust = state.angle, state.thrust
-        turn = np.zeros((tau.shape[0], az.size))
-        active = state.active if state.active is not None else np.zeros((tau.shape[0], m + az.size), np.int8)
+        turn = np.zeros((n, az.size))
         x = np.concatenate([np.clip(thrust / s, lo[:, :m], hi[:, :m]), turn], axis=1)
+        iters = np.zeros(n, np.int64)
+        go = np.arange(n)  # the vessels still iterating
         for _ in range(self.iterations):
-            t_mat = configuration_matrix(p, angle) * s[:, None, :]
-            target = tau
-            if az.size:
-                # linearise about the iterate; an idle azimuth is linearised at 10 % thrust so it can turn
-                f_lin = np.where(thrust[:, az] > 0.01 * p.max_thrust[:, az], thrust[:, az], 0.1 * p.max_thrust[:, az])
-                d_mat = configuration_derivative(p, angle)[:, :, az] * f_lin[:, None, :]
-                t_mat = np.concatenate([t_mat, d_mat], axis=2)
-                target = tau + np.einsum("nij,nj->ni", d_mat, turn)
-            a = t_mat * inv_l[:, :, None]
-            b = target * inv_l
+            if not go.size:
+                break
+            pg = p.take(go)
+            ang_g, thr_g, turn_g = angle[go], thrust[go], turn[go]
+            # linearise about the iterate; an idle azimuth is linearised at 10 % thrust so it can turn
+            fmax_az = pg.max_thrust[:, az]
+            f_lin = np.where(thr_g[:, az] > 0.01 * fmax_az, thr_g[:, az], 0.1 * fmax_az)
+            d_mat = configuration_derivative(pg, ang_g)[:, :, az] * f_lin[:, None, :]
+            t_mat = np.concatenate([configuration_matrix(pg, ang_g) * s[go][:, None, :], d_mat], axis=2)
+            a = t_mat * inv_l[go][:, :, None]
+            b = (tau[go] + np.einsum("nij,nj->ni", d_mat, turn_g)) * inv_l[go]
             h = self.slack_weight * np.einsum("nik,nil->nkl", a, a)
-            idx = np.arange(wdiag.shape[1])
-            h[:, idx, idx] += wdiag
+            idx = np.arange(k)
+            h[:, idx, idx] += wdiag[go]
             g = -self.slack_weight * np.einsum("nik,ni->nk", a, b)
-            x, active = box_qp(h, g, lo, hi, active, x)
-            thrust = x[:, :m] * s
-            if az.size:
-                turn = x[:, m:]
-                angle = state.angle.copy()
-                angle[:, az] = state.angle[:, az] + turn
-        thrust = np.clip(thrust, p.min_thrust, p.max_thrust)
-        force = np.einsum("nij,nj->ni", configuration_matrix(p, angle), thrust)
-        return (Allocation(thrust, angle, force, _attained(tau, force, self.scale)),
-                AllocationState(angle, thrust, active))
+            x_g, act_g = box_qp(h, g, lo[go], hi[go], active[go], x[go])
+            x, active, thrust, turn, angle = x.copy(), active.copy(), thrust.copy(), turn.copy(), angle.copy()
+            x[go], active[go], turn[go] = x_g, act_g, x_g[:, m:]
+            thrust[go] = x_g[:, :m] * s[go]
+            angle[go[:, None], az[None, :]] = state.angle[go][:, az] + x_g[:, m:]
+            iters[go] += 1
+            go = go[np.abs(x_g[:, m:] - turn_g).max(axis=1) > SQP_ANGLE_TOL]
+        return np.clip(thrust, p.min_thrust, p.max_thrust), angle, active, iters

@@ -45,11 +45,20 @@ from .thrusters import (
 
 __all__ = ["ThrusterActuation", "ThrusterState", "ThrusterSystem"]
 
+_TWO_PI = 2.0 * np.pi
+_INV_TWO_PI = 1.0 / _TWO_PI
+
 
 if _accel.HAVE_NUMBA:
     import numba
 
     from .allocation import _box_qp_one_c, _sqp_one, _sqp_work
+
+    @numba.njit(cache=True)
+    def _mod_two_pi(a):  # pragma: no cover - compiled
+        """``a`` modulo 2 pi in [0, 2 pi] (rad), as ``np.mod`` to round-off: by ``floor``, some six times
+        cheaper than the compiled float ``%``."""
+        return a - _TWO_PI * np.floor(a * _INV_TWO_PI)
 
     @numba.njit(cache=True)
     def _fixed_qp_period(a, h, s, lo, hi, t_full, scale, q, tau, active, thrust_prev, f_state, dzp, dzm, fmin, fmax,
@@ -108,8 +117,7 @@ if _accel.HAVE_NUMBA:
         n, m = fmax.shape
         na = az.shape[0]
         k = m + na
-        two_pi = 2.0 * np.pi
-        a, h, g, x, ang, thr, b, work, free = _sqp_work(m, k)
+        a, h, g, x, ang, thr, prev, trig, work, free = _sqp_work(m, k)
         lo = np.empty(k)
         hi = np.empty(k)
         s = np.empty((n, m))
@@ -125,38 +133,36 @@ if _accel.HAVE_NUMBA:
                 for sec in range(forbidden.shape[1]):
                     fa, fb = forbidden[j, sec, 0], forbidden[j, sec, 1]
                     if np.isfinite(fa):
-                        thi = min(thi, (fa - angle_prev[v, j]) % two_pi)
-                        tlo = max(tlo, -((angle_prev[v, j] - fb) % two_pi))
+                        thi = min(thi, _mod_two_pi(fa - angle_prev[v, j]))
+                        tlo = max(tlo, -_mod_two_pi(angle_prev[v, j] - fb))
                 lo[m + r], hi[m + r] = tlo, thi
             act = act_out[v]  # solved in place: no copy per vessel
-            act[:] = active[v]
+            for j in range(k):
+                act[j] = active[v, j]
             _sqp_one(v, px, py, s, fmax, weight, az, turn_weight, q, scale, tau, angle_prev, thrust_prev, lo, hi,
-                     act, iterations, maxit, a, h, g, x, ang, thr, b, work, free)
-            for i in range(3):
-                force_out[v, i] = 0.0
-                tau_out[v, i] = 0.0
+                     act, iterations, maxit, a, h, g, x, ang, thr, prev, trig, work, free)
+            f0 = f1 = f2 = t0 = t1 = t2 = 0.0
             for j in range(m):
                 f = min(max(thr[j], fmin[v, j]), fmax[v, j])
                 thrust_out[v, j] = f
                 angle_out[v, j] = ang[j]
-                c, sn = np.cos(ang[j]), np.sin(ang[j])
-                t2 = px[v, j] * sn - py[v, j] * c
+                c, sn = trig[2, j], trig[3, j]   # cos, sin of ang[j]
+                arm = px[v, j] * sn - py[v, j] * c
                 dz = f - min(max(f, -dzm[v, j]), dzp[v, j])          # dead-zone (26)-(28)
                 target = min(max(dz, fmin[v, j]), fmax[v, j])
                 diff = f_state[v, j] - target
                 mean = min(max(target + diff * frac[v, j], fmin[v, j]), fmax[v, j])
                 end_out[v, j] = min(max(target + diff * decay[v, j], fmin[v, j]), fmax[v, j])
-                force_out[v, 0] += c * f
-                force_out[v, 1] += sn * f
-                force_out[v, 2] += t2 * f
-                tau_out[v, 0] += c * mean
-                tau_out[v, 1] += sn * mean
-                tau_out[v, 2] += t2 * mean
-            ok = True
-            for i in range(3):
-                if abs(tau[v, i] - force_out[v, i]) > tol * scale[v, i]:
-                    ok = False
-            att_out[v] = ok
+                f0 += c * f
+                f1 += sn * f
+                f2 += arm * f
+                t0 += c * mean
+                t1 += sn * mean
+                t2 += arm * mean
+            force_out[v, 0], force_out[v, 1], force_out[v, 2] = f0, f1, f2
+            tau_out[v, 0], tau_out[v, 1], tau_out[v, 2] = t0, t1, t2
+            att_out[v] = (abs(tau[v, 0] - f0) <= tol * scale[v, 0] and abs(tau[v, 1] - f1) <= tol * scale[v, 1]
+                          and abs(tau[v, 2] - f2) <= tol * scale[v, 2])
 
 
 @dataclass(frozen=True, eq=False)
