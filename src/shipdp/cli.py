@@ -397,7 +397,7 @@ def capability(
     duration: float = typer.Option(10800.0, "--duration", help="Level 3: judged window per simulation (s)"),
     ramp_in: float = typer.Option(600.0, "--ramp-in", help="Level 3: start-up window before it, not judged (s)"),
     directions: float = typer.Option(10.0, "--directions", metavar="STEP", help="Level 3: direction step (deg)"),
-    workers: int = typer.Option(1, "--workers", help="Level 3: worker processes"),
+    workers: int = typer.Option(0, "--workers", min=0, help="Level 3: worker processes (0: number of cores)"),
     dask_scheduler: Optional[str] = typer.Option(None, "--dask-scheduler", metavar="ADDR",
                                                  help="Level 3: run the simulations on this Dask scheduler"),
     force: bool = typer.Option(False, "--force", help="write into a non-empty output directory"),

@@ -4,6 +4,7 @@ input, resume and reproducibility on tiny analyses; the full example run is mark
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import tomllib
 from pathlib import Path
@@ -183,6 +184,7 @@ def test_bad_level3_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, a
 
 
 def _tiny_study(out, **kw):
+    kw.setdefault("workers", 1)  # in this process, unless a test asks for more
     return wf.level3_study(kw.pop("scenario"), out, controller="pid", realizations=1, duration=8.0, ramp_in=4.0,
                            direction_step=180.0, selftests=False, **kw)
 
@@ -253,6 +255,44 @@ def test_outputs_agree(tmp_path):
     assert timing["simulations_run"] == run.simulations
 
 
+def test_a_cells_judged_statistics_do_not_depend_on_the_cells_judged_with_it():
+    from shipdp.capability.level3 import judge
+    rng = np.random.default_rng(3)
+    t = np.arange(40.0)
+    eta, tau, est = (rng.standard_normal((5, 40, 3)) for _ in range(3))
+    both = judge(t, eta, tau, np.zeros(5, bool), 10.0, estimate=est)
+    for i in range(5):
+        one = judge(t, eta[i:i + 1], tau[i:i + 1], np.zeros(1, bool), 10.0, estimate=est[i:i + 1])
+        for f, v in one.items():
+            assert v[0].tobytes() == both[f][i].tobytes(), f
+    # and the statistics are those of the judged samples
+    pos = np.hypot(eta[2, 10:, 0], eta[2, 10:, 1])
+    assert both["position_mean"][2] == pytest.approx(pos.mean(), rel=1e-14)
+    assert both["position_max"][2] == pos.max()
+
+
+def test_the_results_are_the_same_bytes_whatever_the_number_of_workers(tmp_path, monkeypatch):
+    sc = _tiny_scenario(tmp_path)
+    pieces = []
+    real = wf.simulate_cells
+
+    def counted(spec, lost, cells, **kw):
+        pieces.append(len(cells))
+        return real(spec, lost, cells, **kw)
+
+    monkeypatch.setattr(wf, "simulate_cells", counted)
+    one = _tiny_study(tmp_path / "one", scenario=sc, workers=1)
+    rounds = len(pieces) - 1  # and the footprint's one cell
+    assert pieces == [2] * rounds + [1]  # each round both directions in one batch
+    two = _tiny_study(tmp_path / "two", scenario=sc, workers=2)
+    # each round in two pieces of one direction, the first here (the forked worker's calls are not seen here,
+    # and this process takes a piece the worker has not started)
+    assert rounds + 1 <= len(pieces) - rounds - 1 <= 2 * rounds + 1 and set(pieces[rounds + 1:]) == {1}
+    assert one.notation == two.notation and one.simulations == two.simulations
+    for name in BYTE_FILES:
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes(), name
+
+
 @pytest.mark.slow
 def test_without_failure_cases_c_and_d_are_na(tmp_path):
     run = _tiny_study(tmp_path / "na", scenario=_tiny_scenario(tmp_path))
@@ -279,23 +319,43 @@ def test_thrust_statistics_count_saturation_shortfall_and_variation_over_the_jud
     from types import SimpleNamespace
 
     from shipdp.capability.level3 import ThrustStatistics
+    from shipdp.sim.fused import ActuationBlock
     dt, start, periods = 0.5, 10.0, 200
     params = SimpleNamespace(max_thrust=np.array([[100.0, 50.0]]), min_thrust=np.array([[-100.0, 0.0]]))
     tr = SimpleNamespace(dt=dt, actuation=SimpleNamespace(params=params))
     hook = ThrustStatistics(start)
     tally = hook.init(tr, 1)
     cmd = np.zeros((1, 3))
-    for k in range(periods + 1):
-        # period k - 1 allocated: thruster 0 at +max in odd periods, -max in every 4th, else half; thruster 1 at
+
+    def period(j):
+        # period j allocated: thruster 0 at +max in odd periods, -max in every 4th, else half; thruster 1 at
         # its lower limit 0 always (a forward-only thruster idle: not saturated); short in every 5th period
-        j = k - 1
         c0 = 100.0 if j % 2 else (-100.0 if j % 4 == 0 else 50.0)
         last = SimpleNamespace(thrust=np.array([[c0, 0.0]]), attainable=np.array([j % 5 != 0]))
-        thrust = np.array([[25.0 * (j % 2), 0.0]])  # delivered: 0, 25, 0, 25, ... N
-        state = SimpleNamespace(k=k, actuation=SimpleNamespace(last=None if k == 0 else last, thrust=thrust))
+        return last, np.array([[25.0 * (j % 2), 0.0]])  # delivered: 0, 25, 0, 25, ... N
+
+    def state_at(k):  # the actuation of period k - 1
+        last, thrust = period(k - 1)
+        return SimpleNamespace(k=k, actuation=SimpleNamespace(last=None if k == 0 else last, thrust=thrust))
+
+    for k in range(periods + 1):
+        state = state_at(k)
         out_cmd, out_state, tally = hook.apply(tally, tr, state, cmd)
         assert out_cmd is cmd and out_state is state
     res = hook.result(tally, dt)
+    # the block form (the compiled periods): the same tally whatever the blocks, the start inside one or not
+    for cuts in ((0, 7, 21, 22, 90, periods + 1), (0, 1, 30, periods + 1), (0, periods + 1)):
+        many = hook.init(tr, 1)
+        for k0, k1 in itertools.pairwise(cuts):
+            rows = [period(j) for j in range(k0, k1)]
+            block = ActuationBlock(np.stack([r[0].thrust for r in rows]), np.stack([r[0].attainable for r in rows]),
+                                   np.stack([r[1] for r in rows]))
+            many = hook.apply_many(many, tr, state_at(k0), block)
+        _, _, many = hook.apply(many, tr, state_at(periods + 1), cmd)  # period periods + 1 reads the last row
+        _, _, tally2 = hook.apply(tally, tr, state_at(periods + 1), cmd)
+        assert many.periods == tally2.periods
+        for a, b in zip(hook.result(many, dt).values(), hook.result(tally2, dt).values()):
+            np.testing.assert_array_equal(a, b)
     # judged periods: j * dt >= 10 s, j = 20..199, the first one only starts the variation
     judged = np.arange(21, periods)
     assert tally.periods == judged.size

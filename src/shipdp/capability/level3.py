@@ -521,23 +521,26 @@ def judge(t: np.ndarray, eta: np.ndarray, tau: np.ndarray, diverged: np.ndarray,
     ``estimate`` (M, T, 3), the observer's estimate of it, gives the observer's error (NaN without one).
     """
     w = t >= ramp_in - 1e-9
-    e = eta[:, w]
-    if estimate is None:
-        obs_m = obs_deg = np.full(eta.shape[0], np.nan)
-    else:
-        err = estimate[:, w] - e
-        obs_m = np.sqrt(np.mean(err[..., 0] ** 2 + err[..., 1] ** 2, axis=1))
-        obs_deg = np.degrees(np.sqrt(np.mean(wrap_angle(err[..., 2]) ** 2, axis=1)))
-    pos = np.hypot(e[..., 0], e[..., 1])
-    hdg = np.degrees(np.abs(wrap_angle(e[..., 2])))
+    m = eta.shape[0]
+    # cell by cell, each cell's samples contiguous: a sum's order (NumPy's pairwise summation follows the memory
+    # layout) and so the bytes of a cell's statistics do not depend on the cells batched with it
+    names = ("position_mean", "position_std", "position_min", "position_max", "heading_mean_deg", "heading_std_deg",
+             "heading_min_deg", "heading_max_deg", "observer_error_m", "observer_error_deg")
+    stats = {f: np.full(m, np.nan) for f in names}
+    stats["mean_thrust"] = np.full((m, 3), np.nan)
     with np.errstate(invalid="ignore"):
-        stats = {
-            "position_mean": pos.mean(axis=1), "position_std": pos.std(axis=1),
-            "position_min": pos.min(axis=1), "position_max": pos.max(axis=1),
-            "heading_mean_deg": hdg.mean(axis=1), "heading_std_deg": hdg.std(axis=1),
-            "heading_min_deg": hdg.min(axis=1), "heading_max_deg": hdg.max(axis=1),
-            "mean_thrust": tau[:, w].mean(axis=1), "observer_error_m": obs_m, "observer_error_deg": obs_deg,
-        }
+        for i in range(m):
+            e = np.ascontiguousarray(eta[i, w])
+            pos = np.hypot(e[:, 0], e[:, 1])
+            hdg = np.degrees(np.abs(wrap_angle(e[:, 2])))
+            for f, v in zip(names[:8], (pos.mean(), pos.std(), pos.min(), pos.max(), hdg.mean(), hdg.std(),
+                                        hdg.min(), hdg.max())):
+                stats[f][i] = v
+            stats["mean_thrust"][i] = np.ascontiguousarray(tau[i, w]).mean(axis=0)
+            if estimate is not None:
+                err = np.ascontiguousarray(estimate[i, w]) - e
+                stats["observer_error_m"][i] = np.sqrt(np.mean(err[:, 0] ** 2 + err[:, 1] ** 2))
+                stats["observer_error_deg"][i] = np.degrees(np.sqrt(np.mean(wrap_angle(err[:, 2]) ** 2)))
         held = (~np.asarray(diverged, bool) & (stats["position_max"] < POSITION_LIMIT)
                 & (stats["heading_max_deg"] < HEADING_LIMIT_DEG))
     return {"held": held, **stats}

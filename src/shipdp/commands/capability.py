@@ -177,7 +177,7 @@ def capability_study(scenario: str | os.PathLike, out: str | os.PathLike, *, fai
 def capability_analysis(scenario: str | os.PathLike, out: str | os.PathLike, *, level: int = 1,
                         fail: tuple[str, ...] = (), worst_failure: bool = False, controller: str | None = None,
                         realizations: int = 3, duration: float = 10800.0, ramp_in: float = 600.0,
-                        direction_step: float = 10.0, workers: int = 1, dask_scheduler: str | None = None,
+                        direction_step: float = 10.0, workers: int = 0, dask_scheduler: str | None = None,
                         force: bool = False, argv: list[str] | None = None,
                         progress: Callable[[str, int, int], None] | None = None) -> CapabilityRun | Level3Run:
     """The whole ``shipdp capability`` job: Level 1 (:func:`capability_study`) or Level 3

@@ -199,7 +199,7 @@ def _identity(digest: str, spec: Level3Spec, realizations: int, directions: np.n
 def level3_study(scenario: str | os.PathLike, out: str | os.PathLike, *, controller: str,
                  fail: tuple[str, ...] = (), worst_failure: bool = False, realizations: int = 3,
                  duration: float = 10800.0, ramp_in: float = RAMP_IN, direction_step: float = 10.0,
-                 workers: int = 1, dask_scheduler: str | None = None, force: bool = False,
+                 workers: int = 0, dask_scheduler: str | None = None, force: bool = False,
                  selftests: bool = True, argv: Sequence[str] | None = None,
                  progress: Callable[[str, int, int], None] | None = None) -> Level3Run:
     """DNV-ST-0111 (2016) Level 3 of one controller, with Level 1 beside it, written to ``out``.
@@ -223,7 +223,8 @@ def level3_study(scenario: str | os.PathLike, out: str | os.PathLike, *, control
     direction_step : float
         Direction step (deg), dividing 360 ([6.1.3.9]: 10 deg or finer).
     workers : int
-        Processes for the simulations; ``dask_scheduler`` sends them to a Dask cluster instead.
+        Processes for the simulations, this one among them (0: one per CPU; the results are the same
+        bytes whatever the number); ``dask_scheduler`` sends them to a Dask cluster instead.
     selftests : bool
         Also write the [6.1.3.10] self-tests into ``out/selftest``.
 
@@ -235,6 +236,11 @@ def level3_study(scenario: str | os.PathLike, out: str | os.PathLike, *, control
         The Dask scheduler cannot be reached.
     """
     t_start = time.perf_counter()
+    if workers < 0:
+        raise BadInputError(f"--workers: must be >= 0 (0: one per CPU), got {workers}")
+    if not workers:
+        from ..studies.montecarlo import default_workers
+        workers = default_workers()
     sc = load_scenario(Path(scenario))
     try:
         hull, thrusters = level1_inputs(sc)
@@ -313,7 +319,7 @@ def _search(spec, all_cases, level1, directions, realizations, done, store, work
     realizations, as one batch per case (split over the workers). Returns the DP numbers per case
     and the number of cells simulated in this call.
     """
-    from ..studies.montecarlo import _run_dask, _run_processes
+    from ..studies.montecarlo import _run_dask
 
     starts = [np.clip(r.dp_number, 1, MAX_DP_NUMBER) for r in level1]
     simulated = 0
@@ -364,8 +370,33 @@ def _search(spec, all_cases, level1, directions, realizations, done, store, work
             for a, b in todo:
                 finished(a, _run_chunk(rspec, a, b))
         else:
-            _run_processes(rspec, todo, workers, finished, work=_run_chunk)
+            _run_here_and_forked(rspec, todo, workers, finished)
         simulated += total
+
+
+def _run_here_and_forked(rspec: _RoundSpec, todo: list, workers: int, finished: Callable) -> None:
+    """A round's pieces on ``workers`` processes: this one and ``workers - 1`` forked ones. This process takes
+    the first piece and then every piece no worker has started; a worker forked after the first round
+    inherits the kernels this process has loaded (a fresh one spends about a second loading them)."""
+    from concurrent.futures import wait
+
+    from ..processes import fork_available, process_pool
+    if not fork_available():
+        for a, b in todo:
+            finished(a, _run_chunk(rspec, a, b))
+        return
+    with process_pool(workers - 1) as ex:  # an exception here (interrupt, full disk) kills the workers
+        forked = [(a, ex.submit(_run_chunk, rspec, a, b)) for a, b in todo[1:]]
+        a, b = todo[0]
+        finished(a, _run_chunk(rspec, a, b))
+        for a, f in reversed(forked):
+            if f.cancel():  # not started by a worker: done here
+                finished(a, _run_chunk(rspec, a, a + 1))
+        pending = {f: a for a, f in forked if not f.cancelled()}
+        while pending:
+            ready, _ = wait(pending, return_when="FIRST_COMPLETED")
+            for f in ready:
+                finished(pending.pop(f), f.result())
 
 
 def _case_result(case, directions, numbers, l1, done, c, realizations) -> Level3Case:
