@@ -5,7 +5,11 @@ it replaces (``shipdp.sim.rk4_step`` with ``vessel_derivative``, the RBF
 network's output and adaptive law, and one whole period of ``RBFNNBackstepping``
 (``Backstepping.step`` with the network), in ``shipdp.controllers.backstepping``),
 one vessel at a time in a compiled loop; the tests check that both agree to
-round-off. Set the environment variable ``SHIPDP_NUMBA=0`` to force the
+round-off. Where an equivalent form saves transcendental calls the kernel uses
+it and says so (the wind's and the waves' angles by the difference formulas
+from cosines packed once, the wind's angle of attack eliminated
+algebraically), and no kernel is compiled with ``fastmath``: the same inputs
+give the same bytes on every call. Set the environment variable ``SHIPDP_NUMBA=0`` to force the
 NumPy path. Results do not depend on the batch size on either path, since
 every vessel is computed independently.
 """
@@ -45,7 +49,7 @@ if HAVE_NUMBA:
                 + (vp[k + 2, 0] * au + vp[k + 2, 1] * av + vp[k + 2, 2] * ar) * r)
 
     @numba.njit(cache=True, fastmath=False, inline="always")
-    def _kinetics(vp, ur, vr, r, t0, t1, t2, c, s, b0, b1, b2, out):  # pragma: no cover - compiled
+    def _kinetics(vp, ur, vr, r, t0, t1, t2, c, s, b0, b1, b2):  # pragma: no cover - compiled
         # nu_r_dot of eq. (1) for the force (t0, t1, t2) and bias b, on the relative velocity;
         # vp (21, 3): rows M, M^-1, D_l, q, cubic, [Coriolis on, cross terms present, 0], cross H[i, j, :]
         # (pack_vessel)
@@ -66,9 +70,9 @@ if HAVE_NUMBA:
         f0 += p1 * r                        # - C(nu_r) nu_r
         f1 -= p0 * r
         f2 -= p1 * ur - p0 * vr
-        out[3] = vp[3, 0] * f0 + vp[3, 1] * f1 + vp[3, 2] * f2
-        out[4] = vp[4, 0] * f0 + vp[4, 1] * f1 + vp[4, 2] * f2
-        out[5] = vp[5, 0] * f0 + vp[5, 1] * f1 + vp[5, 2] * f2
+        return (vp[3, 0] * f0 + vp[3, 1] * f1 + vp[3, 2] * f2,
+                vp[4, 0] * f0 + vp[4, 1] * f1 + vp[4, 2] * f2,
+                vp[5, 0] * f0 + vp[5, 1] * f1 + vp[5, 2] * f2)
 
     @numba.njit(cache=True, fastmath=False, inline="always")
     def _deriv(vp, x, tau, b0, b1, b2, out):  # pragma: no cover - compiled
@@ -78,40 +82,44 @@ if HAVE_NUMBA:
         out[0] = c * u - s * v          # eta_dot = J(psi) nu
         out[1] = s * u + c * v
         out[2] = r
-        _kinetics(vp, u, v, r, tau[0], tau[1], tau[2], c, s, b0, b1, b2, out)
+        out[3], out[4], out[5] = _kinetics(vp, u, v, r, tau[0], tau[1], tau[2], c, s, b0, b1, b2)
 
     @numba.njit(cache=True, fastmath=False, inline="always")
-    def _deriv_sea(vp, x, tau, b0, b1, b2, wind, wp, out):  # pragma: no cover - compiled
-        # vessel_derivative with a current (on the relative velocity) plus wind_load on the stage
-        # state; wp the sea row of pack_sea
-        psi, u, v, r = x[2], x[3], x[4], x[5]
-        c, s = np.cos(psi), np.sin(psi)
-        out[0] = c * u - s * v
-        out[1] = s * u + c * v
-        out[2] = r
-        t0, t1, t2 = tau[0], tau[1], tau[2]
+    def _deriv_sea(vp, x0, x1, x2, x3, x4, x5, t0, t1, t2, b0, b1, b2, wind, wk):  # pragma: no cover - compiled
+        # vessel_derivative with a current (on the relative velocity) plus wind_load on the stage state,
+        # as a 6-tuple; wk the vessel's sea row of pack_sea
+        c, s = np.cos(x2), np.sin(x2)
         if wind:
-            to = wp[3] + np.pi - psi
-            urw = u - wp[2] * np.cos(to)
-            vrw = v - wp[2] * np.sin(to)
-            qa = 0.5 * 1.224 * (urw * urw + vrw * vrw)  # AIR_DENSITY of shipdp.environment.wind
-            g = -np.arctan2(vrw, urw)
-            t0 += -qa * wp[7] * np.cos(g) * wp[5]
-            t1 += qa * wp[8] * np.sin(g) * wp[6]
-            t2 += qa * wp[9] * np.sin(2.0 * g) * wp[6] * wp[4]
-        uc = c * wp[0] + s * wp[1]      # nu_c = J^T v_c
-        vc = -s * wp[0] + c * wp[1]
-        _kinetics(vp, u - uc, v - vc, r, t0, t1, t2, c, s, b0, b1, b2, out)
-        out[3] += r * vc                # + nu_c_dot
-        out[4] -= r * uc
+            # the direction the wind blows towards relative to the bow, to = beta + pi - psi: its cosine and
+            # sine by the difference formulas from those of beta + pi (packed once) and of psi
+            ct = wk[3] * c + wk[4] * s
+            st = wk[4] * c - wk[3] * s
+            urw = x3 - wk[2] * ct
+            vrw = x4 - wk[2] * st
+            # wind_load with q = rho V^2 / 2 and the angle of attack g = -atan2(v_rw, u_rw) taken out:
+            # q cos g = rho V u_rw / 2, q sin g = -rho V v_rw / 2, q sin 2g = -rho u_rw v_rw
+            vr = np.sqrt(urw * urw + vrw * vrw)
+            t0 += wk[5] * vr * urw
+            t1 += wk[6] * vr * vrw
+            t2 += wk[7] * urw * vrw
+        uc = c * wk[0] + s * wk[1]      # nu_c = J^T v_c
+        vc = -s * wk[0] + c * wk[1]
+        d3, d4, d5 = _kinetics(vp, x3 - uc, x4 - vc, x5, t0, t1, t2, c, s, b0, b1, b2)
+        return (c * x3 - s * x4, s * x3 + c * x4, x5,
+                d3 + x5 * vc, d4 - x5 * uc, d5)      # + nu_c_dot
 
     @numba.njit(cache=True, fastmath=False, inline="always")
     def _stage_bias(ep, bgm, i, bi, t, h, bb):  # pragma: no cover - compiled
         # the bias at the three RK4 stage times t, t + h/2, t + h: constant + sinusoid + held Gauss-Markov
+        # (no sine evaluated for an axis without a sinusoid: it would add a zero)
         for a in range(3):
+            amp = ep[i, 1, a]
             for st in range(3):
-                bb[st, a] = ep[i, 0, a] + ep[i, 1, a] * np.sin(ep[i, 2, a] * (t + 0.5 * h * st) + ep[i, 3, a]) \
-                    + bgm[bi, a]
+                if amp != 0.0:
+                    bb[st, a] = ep[i, 0, a] + amp * np.sin(ep[i, 2, a] * (t + 0.5 * h * st) + ep[i, 3, a]) \
+                        + bgm[bi, a]
+                else:
+                    bb[st, a] = ep[i, 0, a] + bgm[bi, a]
 
     @numba.njit(cache=True, fastmath=False, error_model="numpy")
     def _rk4_plain(vp, ep, x, tau, bgm, t0, h, substeps):  # pragma: no cover - compiled
@@ -146,40 +154,43 @@ if HAVE_NUMBA:
 
     @numba.njit(cache=True, fastmath=False, error_model="numpy")
     def _rk4_sea(vp, ep, x, tau, bgm, t0, h, substeps, wind, wp):  # pragma: no cover - compiled
-        # _rk4_plain with _deriv_sea: a run-time switch inside one derivative halves the speed
+        # _rk4_plain with _deriv_sea (a run-time switch inside one derivative halves the speed); the stage
+        # states and slopes are tuples (registers), not arrays the compiler must assume alias the parameters
         n = x.shape[0]
         shared_b = bgm.shape[0] == 1
         shared_w = wp.shape[0] == 1
         out = np.empty_like(x)
-        k1, k2, k3, k4 = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
-        xs = np.empty(6)
-        xi = np.empty(6)
         bb = np.empty((3, 3))
+        hh = 0.5 * h
+        h6 = h / 6.0
         for i in range(n):
-            v, ti, bi, w = vp[i], tau[i], 0 if shared_b else i, wp[0] if shared_w else wp[i]
-            for j in range(6):
-                xi[j] = x[i, j]
+            v, bi, wk = vp[i], 0 if shared_b else i, wp[0] if shared_w else wp[i]
+            ta, tb, tc = tau[i, 0], tau[i, 1], tau[i, 2]
+            x0, x1, x2, x3, x4, x5 = x[i, 0], x[i, 1], x[i, 2], x[i, 3], x[i, 4], x[i, 5]
             for sidx in range(substeps):
                 _stage_bias(ep, bgm, i, bi, t0 + sidx * h, h, bb)
-                _deriv_sea(v, xi, ti, bb[0, 0], bb[0, 1], bb[0, 2], wind, w, k1)
-                for j in range(6):
-                    xs[j] = xi[j] + 0.5 * h * k1[j]
-                _deriv_sea(v, xs, ti, bb[1, 0], bb[1, 1], bb[1, 2], wind, w, k2)
-                for j in range(6):
-                    xs[j] = xi[j] + 0.5 * h * k2[j]
-                _deriv_sea(v, xs, ti, bb[1, 0], bb[1, 1], bb[1, 2], wind, w, k3)
-                for j in range(6):
-                    xs[j] = xi[j] + h * k3[j]
-                _deriv_sea(v, xs, ti, bb[2, 0], bb[2, 1], bb[2, 2], wind, w, k4)
-                for j in range(6):
-                    xi[j] = xi[j] + (h / 6.0) * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])
-            for j in range(6):
-                out[i, j] = xi[j]
+                k1 = _deriv_sea(v, x0, x1, x2, x3, x4, x5, ta, tb, tc, bb[0, 0], bb[0, 1], bb[0, 2], wind, wk)
+                k2 = _deriv_sea(v, x0 + hh * k1[0], x1 + hh * k1[1], x2 + hh * k1[2], x3 + hh * k1[3],
+                                x4 + hh * k1[4], x5 + hh * k1[5], ta, tb, tc, bb[1, 0], bb[1, 1], bb[1, 2], wind, wk)
+                k3 = _deriv_sea(v, x0 + hh * k2[0], x1 + hh * k2[1], x2 + hh * k2[2], x3 + hh * k2[3],
+                                x4 + hh * k2[4], x5 + hh * k2[5], ta, tb, tc, bb[1, 0], bb[1, 1], bb[1, 2], wind, wk)
+                k4 = _deriv_sea(v, x0 + h * k3[0], x1 + h * k3[1], x2 + h * k3[2], x3 + h * k3[3],
+                                x4 + h * k3[4], x5 + h * k3[5], ta, tb, tc, bb[2, 0], bb[2, 1], bb[2, 2], wind, wk)
+                x0 = x0 + h6 * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
+                x1 = x1 + h6 * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
+                x2 = x2 + h6 * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
+                x3 = x3 + h6 * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+                x4 = x4 + h6 * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4])
+                x5 = x5 + h6 * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5])
+            out[i, 0], out[i, 1], out[i, 2], out[i, 3], out[i, 4], out[i, 5] = x0, x1, x2, x3, x4, x5
         return out
 
 
 #: Rows of :func:`pack_vessel`.
 VESSEL_ROWS = 21
+
+#: ``shipdp.environment.wind.AIR_DENSITY`` (kg/m^3), which this layer cannot import (a test checks they agree).
+_AIR_DENSITY = 1.224
 
 
 def pack_vessel(vessel, n: int | None = None) -> np.ndarray:
@@ -205,15 +216,21 @@ def pack_bias(env, n: int | None = None) -> np.ndarray:
 
 
 def pack_sea(env, wind_speed, n: int) -> np.ndarray:
-    """The plant kernel's sea rows, (N, 10): current north, east (m/s), held wind speed (m/s), wind
-    direction (rad), length (m), frontal and lateral area (m^2), the three wind coefficients."""
-    out = np.zeros((n, 10))
+    """The plant kernel's sea rows, (N, 8): current north, east (m/s), held wind speed (m/s), the cosine
+    and sine of the wind direction plus pi (where the wind blows towards), and the wind load factors
+    ``-rho A_F C_X / 2``, ``-rho A_L C_Y / 2``, ``-rho A_L L C_N`` (kg/m, kg/m, kg) of
+    :func:`shipdp.environment.wind.wind_load` (zeros without wind)."""
+    out = np.zeros((n, 8))
     if env.current is not None:
         out[:, :2] = env.current
     w = env.wind
     if w is not None and wind_speed is not None:
-        out[:, 2], out[:, 3], out[:, 4] = wind_speed, w.direction, w.length
-        out[:, 5], out[:, 6], out[:, 7:] = w.frontal_area, w.lateral_area, w.coefficients
+        to = np.asarray(w.direction, dtype=float) + np.pi
+        c = np.asarray(w.coefficients, dtype=float)
+        out[:, 2], out[:, 3], out[:, 4] = wind_speed, np.cos(to), np.sin(to)
+        out[:, 5] = -0.5 * _AIR_DENSITY * c[:, 0] * w.frontal_area
+        out[:, 6] = -0.5 * _AIR_DENSITY * c[:, 1] * w.lateral_area
+        out[:, 7] = -_AIR_DENSITY * c[:, 2] * w.lateral_area * w.length
     return out
 
 
@@ -549,7 +566,20 @@ def backstepping_step(theta, dhat_plus, dhat_minus, zeta, gains_packed, mu, inpu
 if HAVE_NUMBA:
     @numba.njit(cache=True, inline="always")
     def _wrap(a):  # pragma: no cover - compiled
-        return (a + np.pi) % (2.0 * np.pi) - np.pi
+        # wrap_angle, (a + pi) mod 2 pi - pi, with Python's (and numpy's) remainder, from fmod, taken only
+        # beyond (-2 pi, 4 pi) (an fmod costs some 10 ns, and the compiler evaluates it whatever the branch);
+        # within, the remainder is w itself, w - 2 pi (exact: Sterbenz) or, fmod(w) being w < 0, w + 2 pi
+        w = a + np.pi
+        tp = 2.0 * np.pi
+        if 0.0 <= w < tp:
+            pass
+        elif tp <= w < 2.0 * tp:
+            w = w - tp
+        elif -tp < w < 0.0:
+            w = w + tp
+        else:
+            w = w % tp
+        return w - np.pi
 
     @numba.njit(cache=True, fastmath=False, error_model="numpy")
     def _pid_step(eta, nu, r_eta, r_dot, ff, integral, gk, dt):  # pragma: no cover - compiled
@@ -664,11 +694,13 @@ def within(x: np.ndarray, bounds: np.ndarray, cmd: np.ndarray, diags: tuple) -> 
 # -- the sea's random processes, one period (shipdp.sim.disturbance) ----------------------------------
 
 def pack_waves(waves) -> np.ndarray:
-    """The sea kernels' wave rows, (N, 9): peak frequency (rad/s), direction (rad), Hs (m), the
-    response gains (m/m, m/m, rad/m) and the drift coefficients (N/m^2, N/m^2, N m/m^2)."""
+    """The sea kernels' wave rows, (N, 11): peak frequency (rad/s), direction (rad), Hs (m), the
+    response gains (m/m, m/m, rad/m), the drift coefficients (N/m^2, N/m^2, N m/m^2), and the cosine and
+    sine of the direction."""
+    d = np.asarray(waves.direction, dtype=float)[:, None]
     return np.ascontiguousarray(np.concatenate(
-        [waves.peak_frequency[:, None], waves.direction[:, None], waves.significant_height[:, None],
-         waves.response_gain, waves.drift_coefficient], axis=1), dtype=float)
+        [waves.peak_frequency[:, None], d, waves.significant_height[:, None],
+         waves.response_gain, waves.drift_coefficient, np.cos(d), np.sin(d)], axis=1), dtype=float)
 
 
 if HAVE_NUMBA:
@@ -688,9 +720,12 @@ if HAVE_NUMBA:
                 bias[i, a] = b[bi, a]
             if waves:
                 psi = x[i, 2]
-                br = wp[i, 1] - psi
-                dirf[0], dirf[1], dirf[2] = np.cos(br), np.sin(br), np.sin(2.0 * br)
                 c, s = np.cos(psi), np.sin(psi)
+                # the angle of encounter br = direction - psi: its cosine and sine by the difference formulas
+                # from those of the direction (packed once) and of psi, and sin 2 br = 2 sin br cos br
+                cb = wp[i, 9] * c + wp[i, 10] * s
+                sb = wp[i, 10] * c - wp[i, 9] * s
+                dirf[0], dirf[1], dirf[2] = cb, sb, 2.0 * sb * cb
                 hs = wp[i, 2]
                 m0 = hs * hs / 16.0
                 for a in range(3):  # wave_drift: the squared envelope over its mean

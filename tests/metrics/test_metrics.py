@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -133,3 +134,49 @@ def test_block_reduction_does_not_change_the_metrics():
                                rtol=1e-12)
     np.testing.assert_allclose(metrics[0].max_abs_error[:, :2], np.abs(eta - eta_ref).max(axis=0)[:, :2], rtol=1e-12)
     np.testing.assert_array_equal(metrics[0].final_error[:, :2], np.abs(eta[-1, :, :2]))
+
+
+@pytest.mark.parametrize("case", ["plain", "nan", "shared setpoint", "block of one", "one block"])
+def test_compiled_accumulators_give_the_numpy_bytes(monkeypatch, case):
+    """The compiled block reductions (metrics and station keeping) give the NumPy path's bytes, through
+    track, track_many and block boundaries, with NaN and infinite samples, and a set-point shared by all."""
+    from shipdp import _accel
+    from shipdp.metrics.station_keeping import StationKeepingAccumulator
+
+    if not _accel.HAVE_NUMBA:
+        pytest.skip("only the NumPy path exists without numba")
+    n, k = 6, 23
+    block = {"block of one": 1, "one block": 3 * k}.get(case, 7)
+    rng = np.random.default_rng(11)
+    eta = rng.normal(size=(3 * k, n, 6)) * [4, 4, 5, 1, 1, 1]
+    ref, est = rng.normal(size=(2, 3 * k, n, 3)) * [1, 1, 4]
+    est += eta[:, :, :3]
+    tau, cmd = rng.normal(size=(2, 3 * k, n, 3)) * [2, 2, 3]
+    setpoint = rng.normal(size=(1, 3) if case == "shared setpoint" else (n, 3))
+    if case == "nan":
+        eta[5, 2, 1], eta[9, 1, 2], tau[7, 3, 0], cmd[8, 4, 2], est[30, 0, 2] = np.nan, np.inf, np.nan, np.nan, -np.inf
+
+    def run(compiled):
+        monkeypatch.setattr(_accel, "enabled", lambda: compiled)
+        acc = MetricsAccumulator(n, np.array([1.0, 2.0, 3.0]), 0.1, block=block)
+        sk = StationKeepingAccumulator(n, 3 * k)
+        for j in [*range(k), *range(2 * k, 3 * k)]:
+            if j == 2 * k:
+                acc.track_many(eta[k:2 * k, :, :3], ref[k:2 * k])
+                acc.force_many(tau[k:2 * k], cmd[k:2 * k])
+                sk.track_many(eta[k:2 * k, :, :3], est[k:2 * k], np.broadcast_to(setpoint, (k, n, 3)))
+            acc.track(eta[j, :, :3], ref[j])
+            acc.force(tau[j], cmd[j])
+            sk.track(eta[j, :, :3], est[j], setpoint)
+        m, s = acc.result(setpoint), sk.result()
+        return {**{f: getattr(m, f) for f in METRIC_NAMES},
+                **{f: getattr(s, f) for f in ("radial_p50", "radial_p95", "radial_max", "heading_std",
+                                              "estimation_rms")}}
+
+    with np.errstate(invalid="ignore"):
+        fast, slow = run(True), run(False)
+    for name, v in slow.items():
+        np.testing.assert_array_equal(fast[name], v, err_msg=name)
+        assert np.isfinite(v).any(), name
+    if case == "nan":
+        assert np.isnan(slow["rms_error"][2, 1]) and np.isnan(slow["control_energy"][3, 0])

@@ -133,3 +133,101 @@ def test_rk4_kernel_refuses_parameters_for_fewer_vessels():
     x = np.zeros((3, 6))
     with pytest.raises(ValueError, match="3 states but parameters for 2 vessels"):
         _accel.rk4_packed(_accel.pack_vessel(v), _accel.pack_bias(e, 3), x, np.zeros((3, 3)), 0.0, 0.0, 0.05, 1)
+
+
+def test_sea_kernel_matches_numpy_for_every_heading_and_wind_direction():
+    """The compiled period with current and wind (the wind's angles by the difference formulas, its angle of
+    attack taken out algebraically) equals rk4_step with wind_load and the current: headings over several
+    turns, winds from every side, calm, a vessel at the wind's own velocity, and axes without a sinusoid."""
+    from shipdp.environment.current import current_velocity
+    from shipdp.environment.wind import WindParams, wind_load
+
+    rng = np.random.default_rng(7)
+    n = 64
+    v = _random_batch(n, rng)
+    wind = WindParams(np.zeros(n), rng.uniform(-2 * np.pi, 2 * np.pi, n), False, rng.uniform(30, 150, n),
+                      rng.uniform(100, 400, n), rng.uniform(400, 1400, n), rng.uniform(0.05, 0.9, (n, 3)))
+    amp = rng.uniform(1e4, 3e4, (n, 3)) * (rng.uniform(size=(n, 3)) < 0.5)  # half the axes without a sinusoid
+    e = EnvironmentParams(constant_bias=rng.normal(size=(n, 3)) * 1e4, bias_amplitude=amp, bias_frequency=0.1,
+                          wind=wind, current=current_velocity(rng.uniform(0, 1, n), rng.uniform(-np.pi, np.pi, n)))
+    x = rng.normal(size=(n, 6)) * [3, 3, 1, 1.0, 0.5, 1e-2]
+    x[:, 2] = rng.uniform(-3 * np.pi, 3 * np.pi, n)
+    speed = rng.uniform(0, 25, n)
+    speed[0] = 0.0  # calm
+    to = wind.direction[1] + np.pi - x[1, 2]  # vessel 1 moves with the wind: no relative wind
+    x[1, 3:5] = speed[1] * np.cos(to), speed[1] * np.sin(to)
+    tau = rng.normal(size=(n, 3)) * [1e5, 1e5, 1e7]
+    bgm = rng.normal(size=(n, 3)) * 1e4
+    got = _accel.rk4_period(v, e, x, tau, bgm, 4.0, 0.1, 2, wind_speed=speed)
+    ref = x
+    for j in range(2):
+        ref = rk4_step(v, ref, tau, lambda t: deterministic_bias(e, t) + bgm, 4.0 + j * 0.1, 0.1,
+                       current=e.current, load_fn=lambda xs: wind_load(wind, speed, xs))
+    assert np.all(np.isfinite(got))
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
+    calm = _accel.rk4_period(v, e, x, tau, bgm, 4.0, 0.1, 2, wind_speed=np.zeros(n))
+    assert np.all(np.abs(got[2:, 3:] - calm[2:, 3:]) > 0)  # the wind does load the others
+
+
+def test_compiled_wrap_is_wrap_angle_bit_for_bit():
+    """The kernels' angle wrap (the remainder taken only far out) gives wrap_angle's bytes, sign of zero,
+    both ends of the interval and NaN included."""
+    import numba
+
+    from shipdp.model.vessel import wrap_angle
+
+    @numba.njit
+    def wrap_all(a):
+        out = np.empty_like(a)
+        for i in range(a.size):
+            out[i] = _accel._wrap(a[i])
+        return out
+
+    rng = np.random.default_rng(0)
+    near = [rng.uniform(-1e-15, 1e-15, 2000) + k * np.pi for k in range(-7, 8)]  # every boundary of the cases
+    a = np.concatenate([rng.normal(0, 1e-3, 4000), rng.uniform(-20, 20, 4000), *near,
+                        [0.0, -0.0, np.pi, -np.pi, 2 * np.pi, -2 * np.pi, 3 * np.pi, -3 * np.pi, 5e-324, -5e-324,
+                         1e300, -1e300, np.nan, np.inf, -np.inf]])
+    with np.errstate(invalid="ignore"):
+        want = wrap_angle(a)
+    got = wrap_all(a)
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(np.signbit(got), np.signbit(want))
+
+
+def test_the_kernels_air_density_is_the_winds():
+    from shipdp.environment.wind import AIR_DENSITY
+    assert _accel._AIR_DENSITY == AIR_DENSITY
+
+
+def test_sea_sample_matches_numpy_at_every_heading(monkeypatch):
+    """The compiled sample (the angle of encounter by the difference formulas) equals wave_drift, wave_pose
+    and wind_speed at headings over several turns."""
+    from shipdp.environment.waves import WaveParams, fitted_damping
+    from shipdp.environment.wind import WindParams
+    from shipdp.sim.disturbance import EnvironmentProcess
+    from shipdp.sim.noise import ENVIRONMENT, stream_rngs
+
+    n = 40
+    rng = np.random.default_rng(5)
+    env = EnvironmentParams(
+        waves=WaveParams(rng.uniform(1, 3, n), 9.0, rng.uniform(-np.pi, np.pi, n), fitted_damping("jonswap"),
+                         [0.4, 0.8, 0.01], [4e3, 4e4, 3e5]),
+        wind=WindParams(np.full(n, 10.0), 0.5, True, 137.0, 315.0, 1370.0, [0.7, 0.8, 0.1]))
+    x = np.zeros((n, 6))
+    x[:, 2] = rng.uniform(-3 * np.pi, 3 * np.pi, n)
+
+    def run():
+        proc = EnvironmentProcess(env, stream_rngs(2, ENVIRONMENT, range(n)))
+        for _ in range(20):
+            proc.advance(0.1)
+        s = proc.sample(x)
+        return np.asarray(s.bias), np.asarray(s.eta_wave), s.wind_speed
+
+    fast = run()
+    monkeypatch.setattr(_accel, "enabled", lambda: False)
+    slow = run()
+    assert np.all(np.abs(slow[0]) > 0) and np.all(np.abs(slow[1][:, :2]) > 0)  # drift and motion on every vessel
+    np.testing.assert_allclose(fast[0], slow[0], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(fast[1], slow[1], rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(fast[2], slow[2])

@@ -158,71 +158,88 @@ def _pack(g: PassiveObserverGains, k1: np.ndarray, mass_inv: np.ndarray, damping
 if _accel.HAVE_NUMBA:
     import numba
 
+    from .._accel import _wrap
+
     @numba.njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-    def _observer_deriv(p, xi, eta, nu, b, y, valid, tau, wf, dxi, deta, dnu, db, w, cy, sy):  # pragma: no cover
-        # PassiveObserver._derivative for one vessel; p the (14, 3) packed rows, w (3, 3) work space;
-        # cy, sy the cosine and sine of the measured heading y[2], the same at every stage
-        e, f, rhs = w[0], w[1], w[2]
-        for a in range(3):
-            yh = eta[a] + xi[a, 1] if wf else eta[a]
-            e[a] = y[a] - yh
-        e[2] = (e[2] + np.pi) % (2.0 * np.pi) - np.pi
-        if not valid:
-            e[0] = e[1] = e[2] = 0.0
+    def _axis(p, a, xa, xb, e, b, wf):  # pragma: no cover - compiled
+        # one degree of freedom a of PassiveObserver._derivative: xi_dot (both states), b_dot and the
+        # earth-frame injection b + K4 e
+        if wf:
+            w0 = p[_OMEGA0, a]
+            dxa = xb + p[_K1A, a] * e
+            dxb = -(w0 ** 2) * xa - 2.0 * p[_LAMBDA, a] * w0 * xb + p[_K1B, a] * e
+        else:
+            dxa = dxb = 0.0
+        return dxa, dxb, -b / p[_T, a] + p[_K3, a] * e, b + p[_K4, a] * e
+
+    @numba.njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+    def _observer_deriv(p, xa, xb, eta, nu, b, y, valid, tau, wf, cy, sy):  # pragma: no cover - compiled
+        # PassiveObserver._derivative for one vessel; p the (14, 3) packed rows; the states and the result
+        # (xi_dot's two states, eta_dot, nu_dot, b_dot) 3-tuples over the axes, in registers; cy, sy the cosine
+        # and sine of the measured heading y[2], the same at every stage
+        if wf:
+            e0, e1, e2 = y[0] - (eta[0] + xb[0]), y[1] - (eta[1] + xb[1]), y[2] - (eta[2] + xb[2])
+        else:
+            e0, e1, e2 = y[0] - eta[0], y[1] - eta[1], y[2] - eta[2]
+        e2 = _wrap(e2)
         if valid:
             c, s = cy, sy
         else:
+            e0 = e1 = e2 = 0.0
             c, s = np.cos(eta[2]), np.sin(eta[2])
-        for a in range(3):
-            if wf:
-                w0, lam = p[_OMEGA0, a], p[_LAMBDA, a]
-                dxi[a, 0] = xi[a, 1] + p[_K1A, a] * e[a]
-                dxi[a, 1] = -(w0 ** 2) * xi[a, 0] - 2.0 * lam * w0 * xi[a, 1] + p[_K1B, a] * e[a]
-            else:
-                dxi[a, 0] = 0.0
-                dxi[a, 1] = 0.0
-        deta[0] = (c * nu[0] - s * nu[1]) + p[_CUTOFF, 0] * e[0]
-        deta[1] = (s * nu[0] + c * nu[1]) + p[_CUTOFF, 1] * e[1]
-        deta[2] = nu[2] + p[_CUTOFF, 2] * e[2]
-        for a in range(3):
-            db[a] = -b[a] / p[_T, a] + p[_K3, a] * e[a]
-            f[a] = b[a] + p[_K4, a] * e[a]
-            rhs[a] = tau[a] - (p[_D + a, 0] * nu[0] + p[_D + a, 1] * nu[1] + p[_D + a, 2] * nu[2])
-        rhs[0] += c * f[0] + s * f[1]
-        rhs[1] += -s * f[0] + c * f[1]
-        rhs[2] += f[2]
-        for a in range(3):
-            dnu[a] = p[_MINV + a, 0] * rhs[0] + p[_MINV + a, 1] * rhs[1] + p[_MINV + a, 2] * rhs[2]
+        xa0, xb0, db0, f0 = _axis(p, 0, xa[0], xb[0], e0, b[0], wf)
+        xa1, xb1, db1, f1 = _axis(p, 1, xa[1], xb[1], e1, b[1], wf)
+        xa2, xb2, db2, f2 = _axis(p, 2, xa[2], xb[2], e2, b[2], wf)
+        deta = ((c * nu[0] - s * nu[1]) + p[_CUTOFF, 0] * e0, (s * nu[0] + c * nu[1]) + p[_CUTOFF, 1] * e1,
+                nu[2] + p[_CUTOFF, 2] * e2)
+        r0 = tau[0] - (p[_D, 0] * nu[0] + p[_D, 1] * nu[1] + p[_D, 2] * nu[2]) + (c * f0 + s * f1)
+        r1 = tau[1] - (p[_D + 1, 0] * nu[0] + p[_D + 1, 1] * nu[1] + p[_D + 1, 2] * nu[2]) + (-s * f0 + c * f1)
+        r2 = tau[2] - (p[_D + 2, 0] * nu[0] + p[_D + 2, 1] * nu[1] + p[_D + 2, 2] * nu[2]) + f2
+        dnu = (p[_MINV, 0] * r0 + p[_MINV, 1] * r1 + p[_MINV, 2] * r2,
+               p[_MINV + 1, 0] * r0 + p[_MINV + 1, 1] * r1 + p[_MINV + 1, 2] * r2,
+               p[_MINV + 2, 0] * r0 + p[_MINV + 2, 1] * r1 + p[_MINV + 2, 2] * r2)
+        return (xa0, xa1, xa2), (xb0, xb1, xb2), deta, dnu, (db0, db1, db2)
+
+    @numba.njit(cache=True, fastmath=False, inline="always")
+    def _ax(s, c, k):  # pragma: no cover - compiled
+        # the stage state s + c k of a 3-tuple
+        return s[0] + c * k[0], s[1] + c * k[1], s[2] + c * k[2]
+
+    @numba.njit(cache=True, fastmath=False, inline="always")
+    def _rk(s, h, k1, k2, k3, k4):  # pragma: no cover - compiled
+        # the RK4 update of a 3-tuple, as PassiveObserver.step writes it
+        return (s[0] + (h / 6.0) * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
+                s[1] + (h / 6.0) * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
+                s[2] + (h / 6.0) * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]))
 
     @numba.njit(cache=True, fastmath=False, error_model="numpy")
     def _observer_rk4(p, xi, eta, nu, b, y, valid, tau, h, wf):  # pragma: no cover - compiled
         # one classical RK4 step of h (s) of every vessel, as PassiveObserver.step
         n = eta.shape[0]
         xo, eo, no, bo = np.empty_like(xi), np.empty_like(eta), np.empty_like(nu), np.empty_like(b)
-        kx = np.empty((4, 3, 2))
-        ke, kn, kb = np.empty((4, 3)), np.empty((4, 3)), np.empty((4, 3))
-        sx, se, sn, sb = np.empty((3, 2)), np.empty(3), np.empty(3), np.empty(3)
-        w = np.empty((3, 3))
+        hh = 0.5 * h
         for i in range(n):
-            pi, yi, vi, ti = p[i], y[i], valid[i], tau[i]
+            pi, vi = p[i], valid[i]
+            yi = (y[i, 0], y[i, 1], y[i, 2])
+            ti = (tau[i, 0], tau[i, 1], tau[i, 2])
             cy, sy = (np.cos(yi[2]), np.sin(yi[2])) if vi else (0.0, 0.0)
-            _observer_deriv(pi, xi[i], eta[i], nu[i], b[i], yi, vi, ti, wf, kx[0], ke[0], kn[0], kb[0], w, cy, sy)
-            for st in range(1, 4):
-                c = h if st == 3 else 0.5 * h
-                for a in range(3):
-                    sx[a, 0] = xi[i, a, 0] + c * kx[st - 1, a, 0]
-                    sx[a, 1] = xi[i, a, 1] + c * kx[st - 1, a, 1]
-                    se[a] = eta[i, a] + c * ke[st - 1, a]
-                    sn[a] = nu[i, a] + c * kn[st - 1, a]
-                    sb[a] = b[i, a] + c * kb[st - 1, a]
-                _observer_deriv(pi, sx, se, sn, sb, yi, vi, ti, wf, kx[st], ke[st], kn[st], kb[st], w, cy, sy)
+            xa = (xi[i, 0, 0], xi[i, 1, 0], xi[i, 2, 0])
+            xb = (xi[i, 0, 1], xi[i, 1, 1], xi[i, 2, 1])
+            e = (eta[i, 0], eta[i, 1], eta[i, 2])
+            v = (nu[i, 0], nu[i, 1], nu[i, 2])
+            bb = (b[i, 0], b[i, 1], b[i, 2])
+            a1, c1, e1, n1, b1 = _observer_deriv(pi, xa, xb, e, v, bb, yi, vi, ti, wf, cy, sy)
+            a2, c2, e2, n2, b2 = _observer_deriv(pi, _ax(xa, hh, a1), _ax(xb, hh, c1), _ax(e, hh, e1),
+                                                 _ax(v, hh, n1), _ax(bb, hh, b1), yi, vi, ti, wf, cy, sy)
+            a3, c3, e3, n3, b3 = _observer_deriv(pi, _ax(xa, hh, a2), _ax(xb, hh, c2), _ax(e, hh, e2),
+                                                 _ax(v, hh, n2), _ax(bb, hh, b2), yi, vi, ti, wf, cy, sy)
+            a4, c4, e4, n4, b4 = _observer_deriv(pi, _ax(xa, h, a3), _ax(xb, h, c3), _ax(e, h, e3),
+                                                 _ax(v, h, n3), _ax(bb, h, b3), yi, vi, ti, wf, cy, sy)
+            xa, xb = _rk(xa, h, a1, a2, a3, a4), _rk(xb, h, c1, c2, c3, c4)
+            e, v, bb = _rk(e, h, e1, e2, e3, e4), _rk(v, h, n1, n2, n3, n4), _rk(bb, h, b1, b2, b3, b4)
             for a in range(3):
-                for r in range(2):
-                    xo[i, a, r] = xi[i, a, r] + (h / 6.0) * (kx[0, a, r] + 2.0 * (kx[1, a, r] + kx[2, a, r])
-                                                             + kx[3, a, r])
-                eo[i, a] = eta[i, a] + (h / 6.0) * (ke[0, a] + 2.0 * (ke[1, a] + ke[2, a]) + ke[3, a])
-                no[i, a] = nu[i, a] + (h / 6.0) * (kn[0, a] + 2.0 * (kn[1, a] + kn[2, a]) + kn[3, a])
-                bo[i, a] = b[i, a] + (h / 6.0) * (kb[0, a] + 2.0 * (kb[1, a] + kb[2, a]) + kb[3, a])
+                xo[i, a, 0], xo[i, a, 1] = xa[a], xb[a]
+                eo[i, a], no[i, a], bo[i, a] = e[a], v[a], bb[a]
         return xo, eo, no, bo
 
 

@@ -31,6 +31,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .. import _accel
 from ..model.vessel import tracking_error
 
 __all__ = ["Metrics", "MetricsAccumulator", "metrics_from_result", "METRIC_NAMES", "AXIS_KEYS", "METRIC_UNITS",
@@ -85,13 +86,75 @@ class Metrics:
         return Metrics(**{f.name: np.concatenate([getattr(m, f.name) for m in items]) for f in fields(Metrics)})
 
 
+if _accel.HAVE_NUMBA:
+    import numba
+
+    from .._accel import _wrap
+
+    @numba.njit(cache=True, fastmath=False, error_model="numpy")
+    def _reduce_track_block(eta, ref, sumsq, maxabs):  # pragma: no cover - compiled
+        # MetricsAccumulator._reduce_track of the block eta, ref (K, N, 3) in one pass, the same operations:
+        # the block's sum of e^2 and largest |e| over its samples in turn, then into the running ones (a NaN
+        # anywhere gives NaN, as numpy.max and numpy.maximum do); sample-major, the arrays read in memory order
+        n = eta.shape[1]
+        s, m = np.empty((n, 3)), np.empty((n, 3))
+        for k in range(eta.shape[0]):
+            for i in range(n):
+                for a in range(3):
+                    e = eta[k, i, a] - ref[k, i, a]
+                    if a == 2:
+                        e = _wrap(e)
+                    v = abs(e)
+                    if k == 0:
+                        s[i, a], m[i, a] = e * e, v
+                    else:
+                        s[i, a] += e * e
+                        if (v > m[i, a] or np.isnan(v)) and not np.isnan(m[i, a]):
+                            m[i, a] = v
+        for i in range(n):
+            for a in range(3):
+                sumsq[i, a] += s[i, a]
+                if (m[i, a] > maxabs[i, a] or np.isnan(m[i, a])) and not np.isnan(maxabs[i, a]):
+                    maxabs[i, a] = m[i, a]
+
+    @numba.njit(cache=True, fastmath=False, error_model="numpy")
+    def _reduce_force_block(tau, cmd, prev, has_prev, limit, dt, energy, tv, nsat):  # pragma: no cover - compiled
+        # MetricsAccumulator._reduce_force of the block tau, cmd (K, N, 3) in one pass, the same operations:
+        # the block's sums over its samples in turn (numpy's order along the first axis), then into the
+        # running ones; sample-major, the arrays read in memory order
+        n = tau.shape[1]
+        se, sd = np.empty((n, 3)), np.zeros((n, 3))
+        count = np.zeros((n, 3), np.int64)
+        for k in range(tau.shape[0]):
+            for i in range(n):
+                for a in range(3):
+                    t = tau[k, i, a]
+                    if k == 0:
+                        se[i, a] = abs(t)
+                    else:
+                        se[i, a] += abs(t)
+                        d = abs(t - tau[k - 1, i, a])
+                        sd[i, a] = d if k == 1 else sd[i, a] + d
+                    if abs(cmd[k, i, a]) >= limit[i, a]:
+                        count[i, a] += 1
+        for i in range(n):
+            for a in range(3):
+                energy[i, a] += se[i, a] * dt
+                if has_prev:
+                    tv[i, a] += abs(tau[0, i, a] - prev[i, a])
+                tv[i, a] += sd[i, a]
+                nsat[i, a] += count[i, a]
+
+
 class MetricsAccumulator:
     """Streaming accumulator of :class:`Metrics` for a batch of ``N`` vessels.
 
     Call :meth:`track` at every sample ``k = 0..K``, :meth:`force` at every
     applied sample ``k = 0..K-1``, then :meth:`result`. The samples are
     buffered and reduced ``block`` at a time: for a few vessels one NumPy call
-    per sample costs more than the arithmetic.
+    per sample costs more than the arithmetic. With numba a block is one
+    compiled pass with the same sums in the same order (the same bytes;
+    ``SHIPDP_NUMBA=0`` runs the NumPy code).
     """
 
     def __init__(self, n: int, limit: np.ndarray, dt: float, block: int | None = None):
@@ -150,9 +213,12 @@ class MetricsAccumulator:
     def _reduce_track(self) -> None:
         if self._nt == 0:
             return
-        e = tracking_error(self._eta[: self._nt], self._ref[: self._nt])
-        self._sumsq += (e * e).sum(axis=0)
-        np.maximum(self._maxabs, np.abs(e).max(axis=0), out=self._maxabs)
+        if _accel.enabled():  # one compiled pass
+            _reduce_track_block(self._eta[: self._nt], self._ref[: self._nt], self._sumsq, self._maxabs)
+        else:
+            e = tracking_error(self._eta[: self._nt], self._ref[: self._nt])
+            self._sumsq += (e * e).sum(axis=0)
+            np.maximum(self._maxabs, np.abs(e).max(axis=0), out=self._maxabs)
         self._last_eta = self._eta[self._nt - 1].copy()
         self._ntrack += self._nt
         self._nt = 0
@@ -161,12 +227,16 @@ class MetricsAccumulator:
         if self._nf == 0:
             return
         tau = self._tau[: self._nf]
-        self._energy += np.abs(tau).sum(axis=0) * self._dt
-        if self._prev is not None:
-            self._tv += np.abs(tau[0] - self._prev)
-        self._tv += np.abs(np.diff(tau, axis=0)).sum(axis=0)
+        if _accel.enabled():  # one compiled pass
+            _reduce_force_block(tau, self._cmd[: self._nf], self._prev if self._prev is not None else tau[0],
+                                self._prev is not None, self._limit, self._dt, self._energy, self._tv, self._nsat)
+        else:
+            self._energy += np.abs(tau).sum(axis=0) * self._dt
+            if self._prev is not None:
+                self._tv += np.abs(tau[0] - self._prev)
+            self._tv += np.abs(np.diff(tau, axis=0)).sum(axis=0)
+            self._nsat += (np.abs(self._cmd[: self._nf]) >= self._limit).sum(axis=0)
         self._prev = tau[-1].copy()
-        self._nsat += (np.abs(self._cmd[: self._nf]) >= self._limit).sum(axis=0)
         self._nforce += self._nf
         self._nf = 0
 

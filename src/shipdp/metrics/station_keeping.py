@@ -14,7 +14,8 @@ headings in JSON, as :data:`STATION_KEEPING_UNITS` states):
   true state).
 
 The radial errors are kept (float64, N x (K+1)) for the percentiles; the
-other sums stream.
+other sums stream. With numba a block of samples is one compiled pass
+(the same sums in the same order: the same bytes as the NumPy code).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _accel
 from ..model.vessel import wrap_angle
 
 __all__ = ["StationKeeping", "StationKeepingAccumulator", "station_keeping_arrays", "STATION_KEEPING_VARIABLES",
@@ -81,6 +83,31 @@ class StationKeeping:
                                  self.estimation_rms)))
 
 
+if _accel.HAVE_NUMBA:
+    import numba
+
+    from .._accel import _wrap
+
+    @numba.njit(cache=True, fastmath=False, error_model="numpy")
+    def _track_block(eta, estimate, setpoint, radial, k0, h1, h2, e2):  # pragma: no cover - compiled
+        # StationKeepingAccumulator.track of the samples eta[j], estimate[j], setpoint[j] (K, N, 3) in turn, in
+        # one pass: the same operations, each vessel's sums taken sample after sample; setpoint (K, 1, 3) is
+        # one row for all vessels
+        shared = setpoint.shape[1] == 1
+        for k in range(eta.shape[0]):  # sample-major: the arrays read in memory order
+            for i in range(eta.shape[1]):
+                si = 0 if shared else i
+                x0, x1, x2 = eta[k, i, 0], eta[k, i, 1], eta[k, i, 2]
+                radial[i, k0 + k] = np.hypot(x0 - setpoint[k, si, 0], x1 - setpoint[k, si, 1])
+                h = _wrap(x2 - setpoint[k, si, 2])
+                h1[i] += h
+                h2[i] += h * h
+                d0, d1, d2 = estimate[k, i, 0] - x0, estimate[k, i, 1] - x1, _wrap(estimate[k, i, 2] - x2)
+                e2[i, 0] += d0 * d0
+                e2[i, 1] += d1 * d1
+                e2[i, 2] += d2 * d2
+
+
 class StationKeepingAccumulator:
     """Feed :meth:`track` at every sample ``k = 0..K``, then :meth:`result`."""
 
@@ -93,6 +120,9 @@ class StationKeepingAccumulator:
 
     def track(self, eta: np.ndarray, estimate: np.ndarray, setpoint: np.ndarray) -> None:
         """Low-frequency pose ``eta``, the pose given to the controller and the set-point, each (N, 3)."""
+        if _accel.enabled():
+            self.track_many(np.asarray(eta)[None], np.asarray(estimate)[None], np.asarray(setpoint)[None])
+            return
         d = eta - setpoint
         self._radial[:, self._k] = np.hypot(d[:, 0], d[:, 1])
         h = wrap_angle(d[:, 2])
@@ -104,8 +134,17 @@ class StationKeepingAccumulator:
         self._k += 1
 
     def track_many(self, eta: np.ndarray, estimate: np.ndarray, setpoint: np.ndarray) -> None:
-        """:meth:`track` of the samples ``[j]`` of each (K, N, 3) in turn; the sums taken in the same order."""
+        """:meth:`track` of the samples ``[j]`` of each (K, N, 3) in turn; the sums taken in the same order
+        (``setpoint`` may have one row for all vessels, (K, 1, 3))."""
         kk = eta.shape[0]
+        if _accel.enabled():  # one compiled pass
+            c = np.ascontiguousarray
+            sp = np.asarray(setpoint, dtype=float)
+            sp = sp.reshape(kk, -1, 3) if sp.ndim == 3 else np.broadcast_to(sp, (kk, eta.shape[1], 3))
+            _track_block(c(eta, dtype=float), c(estimate, dtype=float), c(sp), self._radial, self._k, self._h1,
+                         self._h2, self._e2)
+            self._k += kk
+            return
         d = eta - setpoint
         self._radial[:, self._k:self._k + kk] = np.hypot(d[:, :, 0], d[:, :, 1]).T
         h = wrap_angle(d[:, :, 2])
