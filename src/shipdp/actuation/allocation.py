@@ -228,8 +228,6 @@ def _box_qp_one(h, g, lo, hi, act, x, maxit, work, free):  # pragma: no cover - 
     # work (k + 1, k) float and free (k,) int64: work space of the caller (allocating it per call
     # costs as much as solving these small problems)
     k = g.shape[0]
-    mat = work[:k]
-    rhs = work[k]
     gscale = 1.0
     for i in range(k):
         gscale = max(gscale, abs(g[i]))
@@ -249,40 +247,39 @@ def _box_qp_one(h, g, lo, hi, act, x, maxit, work, free):  # pragma: no cover - 
             if act[i] == 0:
                 free[nf] = i
                 nf += 1
-        # subspace minimiser: H_FF y = -g_F - H_FA x_A, by Cholesky
+        # subspace minimiser, H_FF y = -g_F - H_FA x_A: H_FF = L L^T by rows (work[a, b], b < a, with
+        # 1 / L_aa in work[a, a]: a multiplication where a division was), the right-hand side
+        # (work[k]) forward-substituted as each row of L is done, then back-substituted
         for a in range(nf):
             i = free[a]
             sm = -g[i]
             for j in range(k):
                 if act[j] != 0:
                     sm -= h[i, j] * x[j]
-            rhs[a] = sm
-            for b in range(nf):
-                mat[a, b] = h[i, free[b]]
-        for a in range(nf):
-            for b in range(a + 1):
-                sm = mat[a, b]
+            for b in range(a):
+                ib = free[b]
+                e = h[i, ib]
                 for q in range(b):
-                    sm -= mat[a, q] * mat[b, q]
-                if a == b:
-                    mat[a, a] = np.sqrt(max(sm, 1e-300))
-                else:
-                    mat[a, b] = sm / mat[b, b]
-        for a in range(nf):
-            sm = rhs[a]
+                    e -= work[a, q] * work[b, q]
+                e *= work[b, b]
+                work[a, b] = e
+                sm -= e * work[k, b]
+            d = h[i, i]
             for q in range(a):
-                sm -= mat[a, q] * rhs[q]
-            rhs[a] = sm / mat[a, a]
+                d -= work[a, q] * work[a, q]
+            inv = 1.0 / np.sqrt(max(d, 1e-300))
+            work[a, a] = inv
+            work[k, a] = sm * inv
         for a in range(nf - 1, -1, -1):
-            sm = rhs[a]
+            sm = work[k, a]
             for q in range(a + 1, nf):
-                sm -= mat[q, a] * rhs[q]
-            rhs[a] = sm / mat[a, a]
+                sm -= work[q, a] * work[k, q]
+            work[k, a] = sm * work[a, a]
         # longest feasible step towards it
         step, block, side = 1.0, -1, 0
         for a in range(nf):
             i = free[a]
-            d = rhs[a] - x[i]
+            d = work[k, a] - x[i]
             if d > 0.0 and x[i] + d > hi[i]:
                 r = (hi[i] - x[i]) / d
                 if r < step:
@@ -293,7 +290,7 @@ def _box_qp_one(h, g, lo, hi, act, x, maxit, work, free):  # pragma: no cover - 
                     step, block, side = r, i, -1
         for a in range(nf):
             i = free[a]
-            x[i] = min(max(x[i] + step * (rhs[a] - x[i]), lo[i]), hi[i])
+            x[i] = min(max(x[i] + step * (work[k, a] - x[i]), lo[i]), hi[i])
         if block >= 0:
             act[block] = side
             x[block] = hi[block] if side > 0 else lo[block]
@@ -328,7 +325,9 @@ def _box_qp_loop(h, g, lo, hi, active, x0, maxit, x_out, act_out):  # pragma: no
 if _accel.HAVE_NUMBA:
     import numba
 
-    _box_qp_one_c = numba.njit(cache=True, error_model="numpy")(_box_qp_one)
+    # inlined into its callers (and _sqp_one too): a compiled call with this many array arguments cost
+    # about a tenth of the azimuth kernel's time
+    _box_qp_one_c = numba.njit(cache=True, error_model="numpy", inline="always")(_box_qp_one)
 
     @numba.njit(cache=True)
     def _box_qp_kernel(h, g, lo, hi, active, x0, maxit, x_out, act_out):  # pragma: no cover - compiled
@@ -357,14 +356,15 @@ if _accel.HAVE_NUMBA:
             1.0 - t2 * _S13))))))
         return c, s
 
-    @numba.njit(cache=True, error_model="numpy")
+    @numba.njit(cache=True, error_model="numpy", inline="always")
     def _sqp_one(v, px, py, s, fmax, weight, az, turn_weight, q, scale, tau, angle0, thrust0, lo, hi, act,
                  iterations, maxit, a, h, g, x, ang, thr, prev, trig, work, free):  # pragma: no cover - compiled
         """The sequential QP of :meth:`QPAllocation.allocate` for vessel ``v``.
 
         Leaves the thrusts ``thr`` (not yet clipped) and angles ``ang`` (m,), the active set ``act``,
         and in ``trig[2]``, ``trig[3]`` the cosines and sines of ``ang`` (``trig[0]``, ``trig[1]``: of
-        ``angle0``); ``lo``, ``hi`` (k,) are its bounds, the rest work space. Stops after the first
+        ``angle0``, whose values ``trig[4]`` keeps, so that the next vessel's equal angles reuse them);
+        ``lo``, ``hi`` (k,) are its bounds, the rest work space. Stops after the first
         iteration that leaves every azimuth's angle within :data:`SQP_ANGLE_TOL` of the angle it was
         linearised about, or after ``iterations``; returns the number of iterations done.
 
@@ -377,13 +377,13 @@ if _accel.HAVE_NUMBA:
         il0, il1, il2 = 1.0 / scale[v, 0], 1.0 / scale[v, 1], 1.0 / scale[v, 2]
         for j in range(m):
             x[j] = min(max(thrust0[v, j] / s[v, j], lo[j]), hi[j])
-            ang[j] = angle0[v, j]
             thr[j] = thrust0[v, j]
-            c, sn = np.cos(angle0[v, j]), np.sin(angle0[v, j])
-            trig[0, j] = c
-            trig[1, j] = sn
+            if angle0[v, j] != trig[4, j]:  # else those of the last vessel's angle (a fixed thruster's): kept
+                trig[0, j], trig[1, j], trig[4, j] = np.cos(angle0[v, j]), np.sin(angle0[v, j]), angle0[v, j]
+            c, sn = trig[0, j], trig[1, j]
             trig[2, j] = c
             trig[3, j] = sn
+            ang[j] = angle0[v, j]
             # the thrust columns per unit (A = L^-1 T(alpha) S); a fixed thruster's stays all period
             a[0, j] = c * s[v, j] * il0
             a[1, j] = sn * s[v, j] * il1
@@ -440,8 +440,10 @@ if _accel.HAVE_NUMBA:
     def _sqp_work(m, k):  # pragma: no cover - compiled
         """Work space of :func:`_sqp_one` for m thrusters and k variables: a, h, g, x, ang, thr, prev, trig,
         work, free."""
+        trig = np.empty((5, m))
+        trig[4] = np.nan  # no angle's cosine and sine computed yet
         return (np.empty((3, k)), np.empty((k, k)), np.empty(k), np.empty(k), np.empty(m), np.empty(m),
-                np.empty(max(k - m, 1)), np.empty((4, m)), np.empty((k + 1, k)), np.empty(k, np.int64))
+                np.empty(max(k - m, 1)), trig, np.empty((k + 1, k)), np.empty(k, np.int64))
 
     @numba.njit(cache=True)
     def _sqp_kernel(px, py, s, fmin, fmax, weight, az, turn_weight, q, scale, tau, angle0, thrust0, lo, hi, active,
