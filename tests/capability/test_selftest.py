@@ -115,6 +115,7 @@ def test_selftest_command_writes_every_test(tmp_path):
     for stem in ("thrust", "setpoint", "free-current", "free-wind", "free-waves"):
         assert f"{stem}.csv" in names and f"{stem}.png" in names
     assert "provenance.json" in names and "INCOMPLETE" not in names
+    assert all(p.exists() for p in selftest.selftest_files(out))  # the list Level 3 reports them by
     with (out / "setpoint.csv").open() as f:
         rows = [r for r in csv.DictReader(f) if r["test"] == "set-point 10 m surge"]
     assert abs(float(rows[-1]["dev_x"])) < 1.0  # the controller brought the vessel to the new set-point

@@ -279,21 +279,30 @@ def level3_study(scenario: str | os.PathLike, out: str | os.PathLike, *, control
     all_cases: list[FailureCase | None] = [None, *cases]
     done = _load_store(store)
     steps_per_cell = int(round(spec.simulated / sc.simulation.controller_period))
-    try:
-        numbers, simulated_now = _search(spec, all_cases, level1, directions, realizations, done, store, workers,
-                          dask_scheduler, progress)
-    except OSError as err:
-        if dask_scheduler:
-            raise WorkflowFailed(f"--dask-scheduler {dask_scheduler}: cannot connect ({err})") from None
-        raise
-    results = [_case_result(c, directions, numbers[i], level1[i], done, i, realizations)
-               for i, c in enumerate(all_cases)]
-    n_cells = sum(1 for key in done if key[0] < len(all_cases))
-    run_files = _write_outputs(outdir, sc, spec, hull, results, realizations, directions, n_cells,
-                               n_cells * steps_per_cell)
-    if selftests:
-        from .selftest import run_selftests
-        run_files += run_selftests(sc, outdir / "selftest", controller=controller)
+    from ..processes import forked
+    from .selftest import run_selftests, selftest_files
+    with forked() as start:  # an exception here (interrupt, full disk) kills the self-tests' process
+        # the self-tests need nothing of the search: with more than one process they run beside it
+        beside = start(_selftests, sc, outdir / "selftest", controller) \
+            if selftests and (workers > 1 or dask_scheduler) else None
+        try:
+            numbers, simulated_now = _search(spec, all_cases, level1, directions, realizations, done, store,
+                                             workers, dask_scheduler, progress)
+        except OSError as err:
+            if dask_scheduler:
+                raise WorkflowFailed(f"--dask-scheduler {dask_scheduler}: cannot connect ({err})") from None
+            raise
+        results = [_case_result(c, directions, numbers[i], level1[i], done, i, realizations)
+                   for i, c in enumerate(all_cases)]
+        n_cells = sum(1 for key in done if key[0] < len(all_cases))
+        run_files = _write_outputs(outdir, sc, spec, hull, results, realizations, directions, n_cells,
+                                   n_cells * steps_per_cell)
+        if selftests:
+            if beside is not None:
+                beside.run_here_unless_done()  # a failed child's error is raised here, by the job redone
+            else:
+                run_selftests(sc, outdir / "selftest", controller=controller)
+            run_files += selftest_files(outdir / "selftest")
     wall = time.perf_counter() - t_start
     timing = {"wall_time_s": wall, "vessel_steps_simulated": simulated_now * steps_per_cell,
               "simulations_run": simulated_now,
@@ -310,6 +319,11 @@ def level3_study(scenario: str | os.PathLike, out: str | os.PathLike, *, control
                      _notation("L1", results[0].level1.dp_number, failed1, directions), tuple(results),
                      n_cells, n_cells * steps_per_cell, simulated_now, wall, tuple(run_files),
                      () if power is None else tuple(power.names))
+
+
+def _selftests(sc, directory: Path, controller: str) -> None:
+    from .selftest import run_selftests
+    run_selftests(sc, directory, controller=controller)
 
 
 def _search(spec, all_cases, level1, directions, realizations, done, store, workers, dask_scheduler, progress):

@@ -42,7 +42,7 @@ from ..sim.disturbance import EnvironmentProcess
 from ..sim.noise import ENVIRONMENT, SENSOR, stream_rngs
 from ..sim.stepper import PlantStepper
 
-__all__ = ["SELFTEST_DIRECTIONS_DEG", "run_selftests", "selftest_study"]
+__all__ = ["SELFTEST_DIRECTIONS_DEG", "SELFTEST_STEMS", "run_selftests", "selftest_files", "selftest_study"]
 
 #: [6.1.3.10] directions of the free-floating tests (deg, where the environment comes from).
 SELFTEST_DIRECTIONS_DEG = (0.0, 90.0, 180.0, 270.0)
@@ -88,7 +88,8 @@ def _figure(title: str, runs: list[tuple[str, dict]], extra: list[tuple[str, lis
     for name, cols, unit in extra:  # three panels a row
         rows += [(name, cols[i:i + 3], unit) for i in range(0, len(cols), 3)]
     with _style():
-        fig = Figure(figsize=(11.0, 2.2 * len(rows) + 0.8))
+        height = 2.2 * len(rows) + 0.8
+        fig = Figure(figsize=(11.0, height))
         axs = fig.subplots(len(rows), 3, sharex=True, squeeze=False)
         for i, (name, cols, unit) in enumerate(rows):
             for j, c in enumerate(cols[:3]):
@@ -104,8 +105,10 @@ def _figure(title: str, runs: list[tuple[str, dict]], extra: list[tuple[str, lis
             ax.set_xlabel("time (s)")
         handles, labels = axs[0, 0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 6), fontsize=8, frameon=False)
-        fig.suptitle(title, fontsize=10)
-        fig.tight_layout(rect=(0, 0.05, 1, 0.97))
+        fig.suptitle(title, fontsize=10, y=1.0 - 0.12 / height)
+        # fixed margins in inches (tight_layout measured every label for the same result: a third of the time)
+        fig.subplots_adjust(left=0.95 / 11.0, right=0.99, top=1.0 - 0.5 / height, bottom=0.85 / height,
+                            wspace=0.28, hspace=0.32)
     return fig
 
 
@@ -248,8 +251,18 @@ def _free_test(sc, rt, directory: Path, kind: str) -> list[Path]:
                   f"{sc.name}: [6.1.3.10] 3, free-floating vessel (no thrust) in {what}", extra)
 
 
+#: The self-tests' files, each a CSV and a figure (PNG), in the order :func:`run_selftests` writes them.
+SELFTEST_STEMS = ("thrust", "setpoint", "free-current", "free-wind", "free-waves")
+
+
+def selftest_files(directory: str | Path) -> list[Path]:
+    """The files :func:`run_selftests` writes into ``directory``, in its order."""
+    return [Path(directory) / f"{stem}.{ext}" for stem in SELFTEST_STEMS for ext in ("csv", "png")]
+
+
 def run_selftests(sc, directory: str | Path, *, controller: str) -> list[Path]:
-    """Write the [6.1.3.10] self-tests of a validated scenario into ``directory`` (created)."""
+    """Write the [6.1.3.10] self-tests of a validated scenario into ``directory`` (created); returns
+    :func:`selftest_files`."""
     from ..config.scenario import build_runtime
     d = Path(directory)
     d.mkdir(parents=True, exist_ok=True)
