@@ -421,10 +421,10 @@ class ThrustStatistics:
         _, _, tally = self.apply(tally, transition, state, None)  # period state.k reads the state it starts from
         k0, dt = state.k, transition.dt
         # period k0 + 1 + i reads row i; it counts from the first period starting at or after `start`
-        rows = [i for i in range(block.thrust.shape[0] - 1) if (k0 + i) * dt >= self.start - 1e-9]
-        if not rows:
+        rows = np.flatnonzero((k0 + np.arange(block.thrust.shape[0] - 1)) * dt >= self.start - 1e-9)
+        if not rows.size:
             return tally
-        first = rows[0]
+        first = int(rows[0])
         thrust = block.thrust[first:-1]
         if tally.last is None:  # the first period counted only keeps its thrusts
             tally, thrust = tally._replace(last=thrust[0]), thrust[1:]
