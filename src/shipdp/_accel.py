@@ -583,39 +583,35 @@ if HAVE_NUMBA:
 
     @numba.njit(cache=True, fastmath=False, error_model="numpy")
     def _pid_step(eta, nu, r_eta, r_dot, ff, integral, gk, dt):  # pragma: no cover - compiled
-        # gk (N, 5, 3): kp, kd, ki, tt, limit (see pack_rows); ff (N, 3), or (1, 3) shared
+        # gk (N, 5, 3): kp, kd, ki, tt, limit (see pack_rows); ff (N, 3), or (1, 3) shared; per vessel in
+        # scalars (registers)
         n = eta.shape[0]
         shared_ff = ff.shape[0] == 1
         tau = np.empty((n, 3))
         new = np.empty((n, 3))
-        e = np.empty(3)
-        ed = np.empty(3)
-        ue = np.empty(3)
-        tu = np.empty(3)
-        d = np.empty(3)
         for i in range(n):
+            g = gk[i]
             c, s = np.cos(eta[i, 2]), np.sin(eta[i, 2])
-            e[0] = eta[i, 0] - r_eta[i, 0]
-            e[1] = eta[i, 1] - r_eta[i, 1]
-            e[2] = _wrap(eta[i, 2] - r_eta[i, 2])
-            ed[0] = c * nu[i, 0] - s * nu[i, 1] - r_dot[i, 0]   # J nu - eta_ref_dot
-            ed[1] = s * nu[i, 0] + c * nu[i, 1] - r_dot[i, 1]
-            ed[2] = nu[i, 2] - r_dot[i, 2]
-            for k in range(3):
-                ue[k] = -gk[i, 0, k] * e[k] - gk[i, 1, k] * ed[k] - gk[i, 2, k] * integral[i, k]
+            e0 = eta[i, 0] - r_eta[i, 0]
+            e1 = eta[i, 1] - r_eta[i, 1]
+            e2 = _wrap(eta[i, 2] - r_eta[i, 2])
+            ed0 = c * nu[i, 0] - s * nu[i, 1] - r_dot[i, 0]   # J nu - eta_ref_dot
+            ed1 = s * nu[i, 0] + c * nu[i, 1] - r_dot[i, 1]
+            ed2 = nu[i, 2] - r_dot[i, 2]
+            u0 = -g[0, 0] * e0 - g[1, 0] * ed0 - g[2, 0] * integral[i, 0]
+            u1 = -g[0, 1] * e1 - g[1, 1] * ed1 - g[2, 1] * integral[i, 1]
+            u2 = -g[0, 2] * e2 - g[1, 2] * ed2 - g[2, 2] * integral[i, 2]
             f = 0 if shared_ff else i
-            tu[0] = c * ue[0] + s * ue[1] + ff[f, 0]             # J^T ue + tau_ff
-            tu[1] = -s * ue[0] + c * ue[1] + ff[f, 1]
-            tu[2] = ue[2] + ff[f, 2]
-            for k in range(3):
-                tau[i, k] = _clip(tu[k], -gk[i, 4, k], gk[i, 4, k])
-                d[k] = tau[i, k] - tu[k]
-            de0 = c * d[0] - s * d[1]                            # J (tau - tau_unsat)
-            de1 = s * d[0] + c * d[1]
-            d[0], d[1] = de0, de1
-            for k in range(3):
-                back = d[k] / (gk[i, 2, k] * gk[i, 3, k]) if gk[i, 2, k] > 0 else 0.0
-                new[i, k] = integral[i, k] + dt * (e[k] - back)
+            v0 = c * u0 + s * u1 + ff[f, 0]                   # J^T ue + tau_ff
+            v1 = -s * u0 + c * u1 + ff[f, 1]
+            v2 = u2 + ff[f, 2]
+            t0, t1, t2 = _clip(v0, -g[4, 0], g[4, 0]), _clip(v1, -g[4, 1], g[4, 1]), _clip(v2, -g[4, 2], g[4, 2])
+            tau[i, 0], tau[i, 1], tau[i, 2] = t0, t1, t2
+            d0, d1, d2 = t0 - v0, t1 - v1, t2 - v2
+            d0, d1 = c * d0 - s * d1, s * d0 + c * d1         # J (tau - tau_unsat)
+            new[i, 0] = integral[i, 0] + dt * (e0 - (d0 / (g[2, 0] * g[3, 0]) if g[2, 0] > 0 else 0.0))
+            new[i, 1] = integral[i, 1] + dt * (e1 - (d1 / (g[2, 1] * g[3, 1]) if g[2, 1] > 0 else 0.0))
+            new[i, 2] = integral[i, 2] + dt * (e2 - (d2 / (g[2, 2] * g[3, 2]) if g[2, 2] > 0 else 0.0))
         return tau, new
 
     @numba.njit(cache=True, fastmath=False, error_model="numpy")
