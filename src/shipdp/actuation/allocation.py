@@ -512,7 +512,8 @@ class QPAllocation:
     turn_weight : float
         ``q_a``, weight of the squared azimuth turn per period (1/rad^2).
     iterations : int
-        Sequential-QP iterations per period when there are azimuths.
+        Most sequential-QP iterations per period when there are azimuths (each vessel stops earlier
+        once an iteration leaves its angles unmoved, :data:`SQP_ANGLE_TOL`).
     """
 
     def __init__(self, params: ThrusterParams, scale: np.ndarray, slack_weight: float = 1.0e8,
