@@ -16,7 +16,9 @@ every vessel is computed independently.
 
 from __future__ import annotations
 
+import hashlib
 import os
+from pathlib import Path
 
 import numpy as np
 
@@ -38,6 +40,49 @@ except ImportError:  # pragma: no cover
 def enabled() -> bool:
     """True when the numba kernels are in use."""
     return HAVE_NUMBA
+
+
+#: Where :func:`clear_stale_kernels` keeps the digest of the sources the cached kernels were compiled from.
+STAMP = "numba-sources.sha256"
+
+
+def clear_stale_kernels(root: Path | None = None) -> bool:
+    """Remove the package's cached compiled kernels when any of its source files changed since they were cached.
+
+    numba's on-disk cache (``cache=True``) checks each kernel against the time stamp of its own file only,
+    but many kernels are compiled with other files' code inlined (``sim/fused.py``'s ``_run`` takes the
+    kernels of six modules), so after an edit or an update of only those files a stale kernel would be
+    loaded. The cache is therefore tied to one SHA-256 digest of every ``.py`` file under ``root`` (default:
+    this package), kept in ``__pycache__/`` as :data:`STAMP`: when the digest differs, every ``.nbi`` and
+    ``.nbc`` file under ``root`` is removed and numba compiles afresh (some 15 s, once). A cache kept
+    elsewhere (``NUMBA_CACHE_DIR``) is not checked. Returns True when it removed something; a read-only
+    installation is left as it is.
+    """
+    root = Path(__file__).resolve().parent if root is None else Path(root)
+    digest = hashlib.sha256()
+    for f in sorted(root.rglob("*.py")):
+        if "__pycache__" not in f.parts:
+            digest.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    stamp = root / "__pycache__" / STAMP
+    try:
+        if stamp.is_file() and stamp.read_text() == digest.hexdigest():
+            return False
+        removed = False
+        for f in root.rglob("*.nb[ic]"):
+            if "__pycache__" in f.parts:
+                f.unlink(missing_ok=True)
+                removed = True
+        stamp.parent.mkdir(exist_ok=True)
+        tmp = stamp.with_name(f"{STAMP}.{os.getpid()}.tmp")
+        tmp.write_text(digest.hexdigest())
+        os.replace(tmp, stamp)
+        return removed
+    except OSError:
+        return False
+
+
+if HAVE_NUMBA:
+    clear_stale_kernels()
 
 
 if HAVE_NUMBA:

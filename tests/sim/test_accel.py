@@ -231,3 +231,28 @@ def test_sea_sample_matches_numpy_at_every_heading(monkeypatch):
     np.testing.assert_allclose(fast[0], slow[0], rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(fast[1], slow[1], rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(fast[2], slow[2])
+
+
+def test_cached_kernels_are_removed_when_any_source_file_changes(tmp_path):
+    # numba checks a cached kernel against its own file only; a kernel with another file's code inlined
+    # must go when that other file changes (shipdp._accel.clear_stale_kernels)
+    from shipdp._accel import STAMP, clear_stale_kernels
+
+    (tmp_path / "sim").mkdir()
+    (tmp_path / "a.py").write_text("x = 1\n")
+    (tmp_path / "sim" / "b.py").write_text("y = 2\n")
+    cache = tmp_path / "sim" / "__pycache__"
+    cache.mkdir()
+    kernel = cache / "b._run-10.py311.nbi"
+    kernel.write_bytes(b"index")
+    assert clear_stale_kernels(tmp_path) is True  # no stamp yet: the cache's sources are unknown
+    assert not kernel.exists() and (tmp_path / "__pycache__" / STAMP).is_file()
+    kernel.write_bytes(b"index")
+    assert clear_stale_kernels(tmp_path) is False  # nothing changed: the cache is kept
+    assert kernel.exists()
+    (tmp_path / "a.py").write_text("x = 3\n")  # another file than the kernel's own
+    assert clear_stale_kernels(tmp_path) is True
+    assert not kernel.exists()
+    kernel.write_bytes(b"index")
+    (tmp_path / "a.py").write_text("x = 3\n")  # rewritten with the same bytes: still fresh
+    assert clear_stale_kernels(tmp_path) is False and kernel.exists()

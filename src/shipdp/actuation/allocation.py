@@ -340,9 +340,8 @@ if _accel.HAVE_NUMBA:
             x_out[v] = x
             act_out[v] = act
 
-    # numba's on-disk cache of a kernel is keyed on its own file: the kernels of actuation/system.py and
-    # sim/fused.py's _run compile these in, so after changing one here touch those files too (else a stale
-    # compiled caller is loaded)
+    # the kernels of actuation/system.py and sim/fused.py's _run compile these in: numba's cache would keep
+    # a stale caller after an edit here, so shipdp._accel.clear_stale_kernels drops the cache on any change
     @numba.njit(cache=True)
     def _cos_sin_turn(t):  # pragma: no cover - compiled
         """``cos t``, ``sin t`` of a turn ``t`` (rad): their Taylor series to ``t^14`` (truncation below 1e-21)

@@ -111,9 +111,9 @@ if _accel.HAVE_NUMBA:
                 out[r, 2] = lo + w * ((hi - lo + np.pi) % (2.0 * np.pi) - np.pi)
         return out, hist_t, hist_p, count
 
-    # numba's on-disk cache of _run is keyed on this file only: after changing a kernel it calls, touch this
-    # file (or clear __pycache__), else a stale _run is loaded (the test of equal bytes then fails). A cold
-    # compile takes some 15 s, once per installation.
+    # _run compiles in the kernels of six modules; numba's cache checks this file only, so
+    # shipdp._accel.clear_stale_kernels drops the cache when any source changes. A cold compile takes some
+    # 15 s, once per installation and change.
     @numba.njit(cache=True, error_model="numpy")
     def _run(k0, k1, dt, bounds, r_eta, r_dot, j0, integral, gk, ff, fixed, ap, fp, angle, thrust_a, active,
              f_state, vp, ep, x, bias, h, substeps, sea0, wind, plain, ev, b, xi, gust, gmn, wvn, gun, mean, wrows,
