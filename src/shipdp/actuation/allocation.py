@@ -340,9 +340,8 @@ if _accel.HAVE_NUMBA:
             x_out[v] = x
             act_out[v] = act
 
-    # numba's on-disk cache of a kernel is keyed on its own file: the kernels of actuation/system.py and
-    # sim/fused.py's _run compile these in, so after changing one here touch those files too (else a stale
-    # compiled caller is loaded)
+    # the kernels of actuation/system.py and sim/fused.py's _run compile these in: numba's cache would keep
+    # a stale caller after an edit here, so shipdp._accel.clear_stale_kernels drops the cache on any change
     @numba.njit(cache=True)
     def _cos_sin_turn(t):  # pragma: no cover - compiled
         """``cos t``, ``sin t`` of a turn ``t`` (rad): their Taylor series to ``t^14`` (truncation below 1e-21)
@@ -512,7 +511,8 @@ class QPAllocation:
     turn_weight : float
         ``q_a``, weight of the squared azimuth turn per period (1/rad^2).
     iterations : int
-        Sequential-QP iterations per period when there are azimuths.
+        Most sequential-QP iterations per period when there are azimuths (each vessel stops earlier
+        once an iteration leaves its angles unmoved, :data:`SQP_ANGLE_TOL`).
     """
 
     def __init__(self, params: ThrusterParams, scale: np.ndarray, slack_weight: float = 1.0e8,
