@@ -81,9 +81,10 @@ def test_the_fused_periods_give_the_bytes_of_the_python_loop(monkeypatch, varian
         doc["sensors"].update(rate=0.3, delay=0.75)
         doc["wind_sensor"] = {"speed_noise_std": 0.5, "direction_noise_std_deg": 3.0, "time_constant": 5.0}
         kw["save"] = SaveAt(7)
-    elif variant.startswith("wind"):  # the compiled periods have no wind feed-forward: the Python path runs
+    elif variant.startswith("wind"):  # PID with the reference and the wind feed-forward
         doc["wind_sensor"] = {"speed_noise_std": 0.5, "direction_noise_std_deg": 3.0, "time_constant": 5.0}
-        doc["controller"] = [{"name": "pid", "type": "pid", "bandwidth": 0.05, "wind_feedforward": True}]
+        doc["controller"] = [{"name": "pid", "type": "pid-feedforward", "bandwidth": 0.05,
+                              "wind_feedforward": True}]
     elif variant.startswith("no wave"):
         doc["observer"]["wave_filtering"] = False
         doc["sensors"]["rate"] = 0.3  # a fix every 3.33 s: fixes between controller samples
@@ -93,10 +94,7 @@ def test_the_fused_periods_give_the_bytes_of_the_python_loop(monkeypatch, varian
         doc["montecarlo"] = {"scale_range": [0.9, 1.1]}
     fast, periods = _run(doc, monkeypatch, True, **kw)
     slow, none = _run(doc, monkeypatch, False, **kw)
-    if variant.startswith("wind"):
-        assert periods == 0
-    else:
-        assert periods > 300 and none == 0  # the compiled path ran most of the 400 periods
+    assert periods > 300 and none == 0  # the compiled path ran most of the 400 periods
     _assert_same(fast, slow)
     assert fast.metrics.rms_error[:, 0].min() > 0  # and the vessels moved
 
@@ -125,14 +123,15 @@ def test_a_vessel_leaving_the_bounds_mid_block_is_handled_by_the_loop_as_before(
         assert np.isfinite(fast.metrics.rms_error[[0, 2]]).all()
 
 
-def test_a_level3_batch_fused_gives_the_bytes_of_the_python_loop(monkeypatch):
+@pytest.mark.parametrize("controller", ["pid", "pid-feedforward"])
+def test_a_level3_batch_fused_gives_the_bytes_of_the_python_loop(monkeypatch, controller):
     # DNV-ST-0111 Level 3's loop: fixed-direction thrusters under QP, a DGNSS fix 1 s old, the wind sensor,
     # the thrust statistics' hook and the pose, forces and estimate saved every second
     from shipdp.capability import level3
     from shipdp.config.scenario import load_scenario, scenario_dict
 
     sc = load_scenario(EXAMPLES / "supply-vessel-capability.toml")
-    spec = level3.Level3Spec(scenario_dict(sc), "pid", 40.0, 25.3, 1)
+    spec = level3.Level3Spec(scenario_dict(sc), controller, 40.0, 25.3, 1)
     cells = np.array([(90.0, 6, 0), (200.0, 6, 1), (0.0, 7, 0)])
     done = _path(monkeypatch, True)
     fast = level3.simulate_cells(spec, (), cells, keep_series=True)

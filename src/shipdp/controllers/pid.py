@@ -63,6 +63,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .. import _accel
 from ..actuation.actuator import saturate
+from ..environment.wind import AIR_DENSITY as _AIR_DENSITY
 from ..environment.wind import WindParams, wind_load
 from ..model.vessel import VesselParams, damping_matrix, to_body, to_earth, tracking_error
 from .base import ControllerContext, Measurement, Reference
@@ -110,6 +111,8 @@ class PIDState(NamedTuple):
     windage: WindParams | None = None  # the wind feed-forward's wind model (None: no wind feed-forward)
     # (N, 5, 3): kp, kd, ki, tt, limit in one array for the compiled step; the five fields are views of it
     kernel_gains: np.ndarray | None = None
+    # the feed-forwards' models as the compiled step takes them (_pack_feedforward; None: no feed-forward)
+    kernel_ff: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -166,11 +169,12 @@ class PID:
             if p is None or not (state.kp.base is p and state.kd.base is p and state.ki.base is p
                                  and state.tt.base is p and state.limit.base is p):
                 state = _packed(state)  # a gain was replaced: pack again
-            psi = measurement.eta[:, 2]
-            ff = _NO_FEEDFORWARD if state.nominal is None else _feedforward(state.nominal, np.cos(psi),
-                                                                              np.sin(psi), reference)
-            if state.windage is not None:
-                ff = ff - _wind_load_measured(state.windage, measurement)
+            ff = _NO_FEEDFORWARD
+            if state.kernel_ff is not None:  # both feed-forwards in one compiled pass
+                wind = measurement.wind
+                ff = _feedforward_kernel(measurement.eta, reference.eta_dot, reference.eta_ddot,
+                                         wind.speed if wind is not None else _NONE,
+                                         wind.direction if wind is not None else _NONE, *state.kernel_ff)
             tau, integral = _accel.pid_step(measurement.eta, measurement.nu, reference.eta, reference.eta_dot, ff,
                                             state.integral, state.kernel_gains, state.dt)
             return tau, state._replace(integral=integral)
@@ -199,12 +203,86 @@ class PID:
 _NO_FEEDFORWARD = np.zeros((1, 3))
 
 
+_NONE = np.zeros(0)
+
+
 def _packed(state: PIDState) -> PIDState:
-    """``state`` with its gains and limit as views of one packed array (for the compiled step)."""
+    """``state`` with its gains and limit as views of one packed array (for the compiled step), and its
+    feed-forwards' models packed."""
     if not _accel.enabled():
         return state
     p = _accel.pack_rows(state.kp, state.kd, state.ki, state.tt, state.limit, n=state.integral.shape[0])
-    return state._replace(kp=p[:, 0], kd=p[:, 1], ki=p[:, 2], tt=p[:, 3], limit=p[:, 4], kernel_gains=p)
+    ff = _pack_feedforward(state.nominal, state.windage, state.integral.shape[0]) \
+        if state.nominal is not None or state.windage is not None else None
+    return state._replace(kp=p[:, 0], kd=p[:, 1], ki=p[:, 2], tt=p[:, 3], limit=p[:, 4], kernel_gains=p,
+                          kernel_ff=ff)
+
+
+def _pack_feedforward(nominal: VesselParams | None, windage: WindParams | None, n: int) -> tuple:
+    """:func:`_feedforward_kernel`'s model arguments: the nominal vessel's M, D_l, quadratic, cubic and cross
+    damping, the wind model's coefficients and its ``(A_F, A_L, L)`` rows, and the three switches."""
+    c = np.ascontiguousarray
+    if nominal is not None:
+        v = nominal.broadcast(n)
+        cross = v.cross_damping if v.has_cross else np.zeros((n, 3, 3, 3))
+        nom = (c(v.mass, dtype=float), c(v.linear_damping, dtype=float), c(v.quadratic_damping, dtype=float),
+               c(v.cubic_damping, dtype=float), c(cross, dtype=float))
+    else:
+        nom = (np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3, 3, 3)))
+    if windage is not None:
+        w = windage.broadcast(n)
+        geo = np.stack([np.broadcast_to(np.asarray(v, dtype=float), (n,))
+                        for v in (w.frontal_area, w.lateral_area, w.length)], axis=-1)
+        wnd = (c(np.broadcast_to(w.coefficients, (n, 3)), dtype=float), c(geo))
+    else:
+        wnd = (np.zeros((0, 3)), np.zeros((0, 3)))
+    return (*nom, *wnd, nominal is not None, bool(nominal is not None and nominal.has_cross), windage is not None)
+
+
+if _accel.HAVE_NUMBA:
+    import numba
+
+    @numba.njit(cache=True, error_model="numpy")
+    def _feedforward_kernel(eta, r_dot, r_ddot, wind_speed, wind_dir, mass, lin, quad, cubic, cross, co, geo,
+                            has_nominal, has_cross, has_wind):  # pragma: no cover - compiled
+        """``tau_ff - tau_wind_hat`` (N, 3) of the module docstring (:func:`_feedforward`,
+        :func:`_wind_load_measured`), one vessel at a time; reference rows one each or one for all."""
+        n = eta.shape[0]
+        ff = np.zeros((n, 3))
+        nu = np.empty(3)
+        acc = np.empty(3)
+        for i in range(n):
+            psi = eta[i, 2]
+            if has_nominal:
+                ri = 0 if r_dot.shape[0] == 1 else i
+                c, s = np.cos(psi), np.sin(psi)
+                nu[0] = c * r_dot[ri, 0] + s * r_dot[ri, 1]      # nu_r = J^T eta_r_dot
+                nu[1] = -s * r_dot[ri, 0] + c * r_dot[ri, 1]
+                nu[2] = r_dot[ri, 2]
+                acc[0] = c * r_ddot[ri, 0] + s * r_ddot[ri, 1]
+                acc[1] = -s * r_ddot[ri, 0] + c * r_ddot[ri, 1]
+                acc[2] = r_ddot[ri, 2]
+                for a in range(3):  # M acc_r + D(nu_r) nu_r, D = D_l - diag(q |nu| + c nu^2) - sum_k H_k |nu_k|
+                    f = 0.0
+                    for j in range(3):
+                        d = lin[i, a, j]
+                        if a == j:
+                            d -= quad[i, a] * abs(nu[a]) + cubic[i, a] * nu[a] * nu[a]
+                        if has_cross:
+                            for k in range(3):
+                                d -= cross[i, a, j, k] * abs(nu[k])
+                        f += mass[i, a, j] * acc[j] + d * nu[j]
+                    ff[i, a] = f
+            if has_wind:  # wind_load of the measured wind on the vessel at rest at the measured heading
+                to = wind_dir[i] + np.pi - psi
+                urw = 0.0 - wind_speed[i] * np.cos(to)   # u - V cos, v - V sin at rest (0 - a: +0, not -0)
+                vrw = 0.0 - wind_speed[i] * np.sin(to)
+                q = 0.5 * _AIR_DENSITY * (urw * urw + vrw * vrw)
+                g = -np.arctan2(vrw, urw)
+                ff[i, 0] -= -q * co[i, 0] * np.cos(g) * geo[i, 0]
+                ff[i, 1] -= q * co[i, 1] * np.sin(g) * geo[i, 1]
+                ff[i, 2] -= q * co[i, 2] * np.sin(2.0 * g) * geo[i, 1] * geo[i, 2]
+        return ff
 
 
 def _feedforward(nominal: VesselParams, c, s, reference: Reference) -> np.ndarray:

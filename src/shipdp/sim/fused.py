@@ -3,14 +3,14 @@
 At a batch of one the loop's cost is its Python, not its arithmetic: some ten
 compiled calls, their argument checks and the states built around them, every
 period; at a batch of a hundred (a Level 3 round) it is still two thirds of
-the time. For the case it covers, PID (:class:`~shipdp.controllers.pid.PID`
-without reference or wind feed-forward) on thrusters under QP allocation
+the time. For the case it covers, PID (:class:`~shipdp.controllers.pid.PID`,
+with or without its reference and wind feed-forwards) on thrusters under QP allocation
 (fixed directions or azimuths, no power groups), behind a position sensor
 (with or without a delay; no dropout or fault), the passive observer and a
 wind sensor or none, :class:`FusedPeriods` runs up to a block of periods
 (until a noise buffer, the reference block or the run ends) in one compiled
 call. The call strings together the very kernels the Python path calls one
-by one (``_pid_step``, ``_within``, ``_fixed_qp_period`` or
+by one (``_feedforward_kernel``, ``_pid_step``, ``_within``, ``_fixed_qp_period`` or
 ``_azimuth_qp_period``, ``_rk4_sea``/``_rk4_plain``, ``_sea_advance``,
 ``_sea_sample``, ``_observer_rk4``, ``_wind_reading``), with the sensor's fix
 and delay logic of :class:`~shipdp.estimation.sensors.PositionSensor`, so
@@ -53,11 +53,16 @@ def _capable(tr: Transition, controller: Any) -> bool:
     act = tr.actuation
     sp = getattr(tr.sensor, "params", None)
     return (_accel.enabled() and all(callable(getattr(h, "apply_many", None)) for h in tr.hooks)
-            and type(controller) is PID and not controller.feedforward and not controller.wind_feedforward
+            and type(controller) is PID
             and type(act) is ThrusterActuation and act._fused and act.system.power is None
             and type(tr.sensor) is PositionSensor and tr.sensor.fault is None and sp is not None
             and not sp.dropouts and type(tr.observer) is PassiveObserver
             and (tr.wind_sensor is None or type(tr.wind_sensor) is WindSensor))
+
+
+#: the compiled feed-forward's arguments when there is none (PIDState.kernel_ff's layout, switches off)
+_NO_FF = (np.zeros((0, 3, 3)), np.zeros((0, 3, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3, 3, 3)),
+          np.zeros((0, 3)), np.zeros((0, 3)), False, False, False)
 
 
 class ActuationBlock(NamedTuple):
@@ -76,6 +81,7 @@ if _accel.HAVE_NUMBA:
 
     from .._accel import _pid_step, _rk4_plain, _rk4_sea, _sea_advance, _sea_sample, _within
     from ..actuation.system import _azimuth_qp_period, _fixed_qp_period
+    from ..controllers.pid import _feedforward_kernel
     from ..estimation.observers import _observer_rk4
     from ..estimation.wind_sensor import _wind_reading
 
@@ -115,12 +121,12 @@ if _accel.HAVE_NUMBA:
     # shipdp._accel.clear_stale_kernels drops the cache when any source changes. A cold compile takes some
     # 15 s, once per installation and change.
     @numba.njit(cache=True, error_model="numpy")
-    def _run(k0, k1, dt, bounds, r_eta, r_dot, j0, integral, gk, ff, fixed, ap, fp, angle, thrust_a, active,
-             f_state, vp, ep, x, bias, h, substeps, sea0, wind, plain, ev, b, xi, gust, gmn, wvn, gun, mean, wrows,
-             waves_on, gusts_on, gm_on, speed, sensor_std, rate, next_fix, held, valid_all, sn, delay, hist_t,
-             hist_p, hcount, op, xo, eo, no, bo, t_obs, y_prev, wf, wsense, wstate, wpar, wdir, wn, meas_eta,
-             meas_nu, every, keep, out_x, out_m, out_tau, out_cmd, out_thr, out_att, out_end, sv_x, sv_tau, sv_cmd,
-             sv_thr, sv_ang, sv_end, sv_att, sv_y, sv_eta, sv_nu):  # pragma: no cover
+    def _run(k0, k1, dt, bounds, r_eta, r_dot, r_ddot, j0, integral, gk, ff, ffk, ffm, fixed, ap, fp, angle,
+             thrust_a, active, f_state, vp, ep, x, bias, h, substeps, sea0, wind, plain, ev, b, xi, gust, gmn, wvn,
+             gun, mean, wrows, waves_on, gusts_on, gm_on, speed, sensor_std, rate, next_fix, held, valid_all, sn,
+             delay, hist_t, hist_p, hcount, op, xo, eo, no, bo, t_obs, y_prev, wf, wsense, wstate, wpar, wdir, wn,
+             w_speed, w_dir, meas_eta, meas_nu, every, keep, out_x, out_m, out_tau, out_cmd, out_thr, out_att,
+             out_end, sv_x, sv_tau, sv_cmd, sv_thr, sv_ang, sv_end, sv_att, sv_y, sv_eta, sv_nu):  # pragma: no cover
         # the periods k0 .. k1 - 1 (see the module docstring); returns the first period not done and the state
         (px, py, fmin, fmax, weight, az, rate_t, forbidden, turn_weight, q, scale, dzp, dzm, decay, frac, tol,
          iterations, maxit) = ap
@@ -133,9 +139,8 @@ if _accel.HAVE_NUMBA:
         eta_w = np.zeros((n, 3))
         last_fix = False
         y, valid = y_prev, np.ones(n, np.bool_)
-        re, rd = np.empty((n, 3)), np.empty((n, 3))
+        re, rd, rdd = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
         e1, e2, e3 = np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((0, 3, 2))
-        w_speed, w_dir = np.zeros(n), np.zeros(n)
         pose = np.empty((n, 3))
         while k < k1:
             t = k * dt
@@ -151,8 +156,10 @@ if _accel.HAVE_NUMBA:
             for r in range(n):  # the reference rows: one shared by all vessels, or one each
                 rr = 0 if r_eta.shape[1] == 1 else r
                 for a in range(3):
-                    re[r, a], rd[r, a] = r_eta[j, rr, a], r_dot[j, rr, a]
-            cmd, integral_new = _pid_step(meas_eta, meas_nu, re, rd, ff, integral, gk, dt)
+                    re[r, a], rd[r, a], rdd[r, a] = r_eta[j, rr, a], r_dot[j, rr, a], r_ddot[j, rr, a]
+            # PID.step: the feed-forwards (reference, measured wind) where it has them, then the law
+            ffv = _feedforward_kernel(meas_eta, rd, rdd, w_speed, w_dir, *ffm) if ffk else ff
+            cmd, integral_new = _pid_step(meas_eta, meas_nu, re, rd, ffv, integral, gk, dt)
             if not _within(x, bounds, cmd, (cmd,)):
                 break  # the loop's divergence check takes this period
             thr, force = np.empty((n, m)), np.empty((n, 3))  # the Python path's outputs
@@ -344,7 +351,8 @@ class FusedPeriods:
         if k >= kmax or ostate is None or sstate is None or state.actuation.stopped is not None or p is None \
                 or not (cstate.kp.base is p and cstate.kd.base is p and cstate.ki.base is p and cstate.tt.base is p
                         and cstate.limit.base is p) or not sstate.valid.all() or ostate.setup.packed is None \
-                or (wsense and sense.wind is None):
+                or (wsense and sense.wind is None) \
+                or ((cstate.nominal is not None or cstate.windage is not None) and cstate.kernel_ff is None):
             return k, state, cstate
         start, ref = refs.wide(k)
         _, raw = refs.block(k)  # the same block, one row per vessel or one for all
@@ -381,8 +389,11 @@ class FusedPeriods:
         sample = state.sample
         speed = sample.wind_speed if sample.wind_speed is not None else np.zeros(0)
         act0 = a.allocator.active if a.allocator.active is not None else np.zeros((n, m + ap[5].size), np.int8)
-        res = _run(k, k1, tr.dt, _LIMITS, raw.eta, raw.eta_dot, k - start, cstate.integral, cstate.kernel_gains,  # type: ignore[call-arg]
-                   np.zeros((1, 3)), self._fixed, ap, fp, a.allocator.angle, a.allocator.thrust, act0,
+        ffm = cstate.kernel_ff if cstate.kernel_ff is not None else _NO_FF
+        wread = state.measurement.wind
+        res = _run(k, k1, tr.dt, _LIMITS, raw.eta, raw.eta_dot, raw.eta_ddot, k - start, cstate.integral,  # type: ignore[call-arg]
+                   cstate.kernel_gains, np.zeros((1, 3)), cstate.kernel_ff is not None, ffm, self._fixed, ap, fp,
+                   a.allocator.angle, a.allocator.thrust, act0,
                    a.thrust, *self._plant, state.x, sample.bias, self.stepper.h, self.stepper.substeps, self._sea0,
                    self._wind, self._plain, self._ev, env.b,
                    env.waves.xi if env.waves is not None else np.zeros((0, 3, 2)),
@@ -393,7 +404,8 @@ class FusedPeriods:
                    ostate.setup.packed, ostate.xi, ostate.eta, ostate.nu, ostate.b, ostate.t, sense.reading.eta,
                    tr.observer.wave_filtering, wsense, sense.wind if wsense else e2,
                    self._wpar if wsense else np.zeros(4), self._wdir if wsense else np.zeros(0),
-                   bufs[4] if wsense else np.zeros((0, 0, 2)), state.measurement.eta, state.measurement.nu, every,
+                   bufs[4] if wsense else np.zeros((0, 0, 2)), wread.speed if wsense else np.zeros(n),
+                   wread.direction if wsense else np.zeros(n), state.measurement.eta, state.measurement.nu, every,
                    hooked, *out, *hook_out, *saves)
         (k_end, integral, angle, thrust_a, active, f_state, x, bias, b, xi, gust, eta_w, speed, ig, iw, iu, isn,
          next_fix, held, y, xo, eo, no, bo, t_obs, meas_eta, meas_nu, tau, force, att, last_fix, hist_t, hist_p,
