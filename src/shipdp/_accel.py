@@ -25,7 +25,7 @@ import numpy as np
 __all__ = ["HAVE_NUMBA", "enabled", "rk4_period", "rk4_packed", "pack_vessel", "pack_bias", "pack_sea",
            "rbf_output_adapt", "reference_block",
            "BACKSTEPPING_GAINS", "pack_backstepping_gains", "backstepping_step", "pack_rows", "pid_step",
-           "box_actuator", "within"]
+           "box_actuator", "within", "kernel_args"]
 
 try:  # pragma: no cover - depends on the environment
     if os.environ.get("SHIPDP_NUMBA", "1") == "0":
@@ -40,6 +40,21 @@ except ImportError:  # pragma: no cover
 def enabled() -> bool:
     """True when the numba kernels are in use."""
     return HAVE_NUMBA
+
+
+def kernel_args(a):
+    """``a`` with every read-only or non-contiguous array in it (recursively through tuples) replaced by a
+    C-contiguous writable copy; other values as they are.
+
+    numba compiles one version of a kernel per argument type, and a read-only array (a frozen parameter) or a
+    strided view is another type than a fresh array: without this a kernel compiles again for every mix (the
+    multi-period ``_run`` some 13 s each). Only for inputs: an output buffer must be passed itself.
+    """
+    if isinstance(a, np.ndarray):
+        return a if a.flags.writeable and a.flags.c_contiguous else np.array(a, order="C")
+    if isinstance(a, tuple):
+        return tuple(kernel_args(b) for b in a)
+    return a
 
 
 #: Where :func:`clear_stale_kernels` keeps the digest of the sources the cached kernels were compiled from.

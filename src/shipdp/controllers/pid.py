@@ -172,9 +172,9 @@ class PID:
             ff = _NO_FEEDFORWARD
             if state.kernel_ff is not None:  # both feed-forwards in one compiled pass
                 wind = measurement.wind
-                ff = _feedforward_kernel(measurement.eta, reference.eta_dot, reference.eta_ddot,
-                                         wind.speed if wind is not None else _NONE,
-                                         wind.direction if wind is not None else _NONE, *state.kernel_ff)
+                ff = _feedforward_kernel(*_accel.kernel_args((
+                    measurement.eta, reference.eta_dot, reference.eta_ddot, wind.speed if wind is not None else _NONE,
+                    wind.direction if wind is not None else _NONE, *state.kernel_ff)))
             tau, integral = _accel.pid_step(measurement.eta, measurement.nu, reference.eta, reference.eta_dot, ff,
                                             state.integral, state.kernel_gains, state.dt)
             return tau, state._replace(integral=integral)

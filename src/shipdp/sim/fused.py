@@ -253,21 +253,6 @@ if _accel.HAVE_NUMBA:
                 hist_p, hcount, wstate, w_speed, w_dir, iwn, si)
 
 
-def _writable(a: Any) -> Any:
-    """``a`` with every read-only array in it (recursively through tuples) replaced by a writable copy.
-
-    numba compiles one version of a kernel per argument type, and a read-only array (a frozen parameter) is
-    another type than a writable one: without this, ``_run`` compiled again (some 13 s each) for every mix of
-    frozen and fresh parameters. The kernel writes only into the arrays it allocates and the caller's output
-    buffers, which are writable and passed as they are.
-    """
-    if isinstance(a, np.ndarray):
-        return a if a.flags.writeable else a.copy()
-    if isinstance(a, tuple):
-        return tuple(_writable(b) for b in a)
-    return a
-
-
 class FusedPeriods:
     """The compiled multi-period path of :func:`~shipdp.sim.simulate` for one run (module docstring).
 
@@ -406,7 +391,8 @@ class FusedPeriods:
         act0 = a.allocator.active if a.allocator.active is not None else np.zeros((n, m + ap[5].size), np.int8)
         ffm = cstate.kernel_ff if cstate.kernel_ff is not None else _NO_FF
         wread = state.measurement.wind
-        res = _run(*_writable((k, k1, tr.dt, _LIMITS, raw.eta, raw.eta_dot, raw.eta_ddot, k - start, cstate.integral,
+        res = _run(*_accel.kernel_args((  # inputs only: the output buffers below are fresh, contiguous arrays
+                   k, k1, tr.dt, _LIMITS, raw.eta, raw.eta_dot, raw.eta_ddot, k - start, cstate.integral,
                    cstate.kernel_gains, np.zeros((1, 3)), cstate.kernel_ff is not None, ffm, self._fixed, ap, fp,
                    a.allocator.angle, a.allocator.thrust, act0,
                    a.thrust, *self._plant, state.x, sample.bias, self.stepper.h, self.stepper.substeps, self._sea0,
