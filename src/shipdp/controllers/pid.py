@@ -172,9 +172,9 @@ class PID:
             ff = _NO_FEEDFORWARD
             if state.kernel_ff is not None:  # both feed-forwards in one compiled pass
                 wind = measurement.wind
-                ff = _feedforward_kernel(*_accel.kernel_args((
+                ff = _feedforward_kernel(*_accel.kernel_args((  # the model is packed once, as the kernel takes it
                     measurement.eta, reference.eta_dot, reference.eta_ddot, wind.speed if wind is not None else _NONE,
-                    wind.direction if wind is not None else _NONE, *state.kernel_ff)))
+                    wind.direction if wind is not None else _NONE)), *state.kernel_ff)
             tau, integral = _accel.pid_step(measurement.eta, measurement.nu, reference.eta, reference.eta_dot, ff,
                                             state.integral, state.kernel_gains, state.dt)
             return tau, state._replace(integral=integral)
@@ -236,7 +236,9 @@ def _pack_feedforward(nominal: VesselParams | None, windage: WindParams | None, 
         wnd = (c(np.broadcast_to(w.coefficients, (n, 3)), dtype=float), c(geo))
     else:
         wnd = (np.zeros((0, 3)), np.zeros((0, 3)))
-    return (*nom, *wnd, nominal is not None, bool(nominal is not None and nominal.has_cross), windage is not None)
+    # fresh contiguous arrays once here, so the per-period call copies none of them (_accel.kernel_args)
+    return _accel.kernel_args((*nom, *wnd, nominal is not None, bool(nominal is not None and nominal.has_cross),
+                               windage is not None))
 
 
 if _accel.HAVE_NUMBA:
